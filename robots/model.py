@@ -1,0 +1,230 @@
+"""The Pinocchio model of a robot module: names, limits, surfaces, collision hulls, postures."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from mcret.errors import InputError, UnknownNameError
+from mcret.robots.module import RobotModule, SurfaceSpec
+
+
+@dataclass(frozen=True)
+class Surface:
+    """A rectangular contact surface, registered as a Pinocchio frame whose z axis is the outward normal.
+
+    Attributes:
+        name: surface name.
+        link: the link frame it is fixed to.
+        frame_id: Pinocchio id of the surface frame (origin at the rectangle centre).
+        size: side lengths along the frame's x and y axes [m].
+        corners: (4, 3) corner positions in the surface frame [m] (z = 0).
+    """
+
+    name: str
+    link: str
+    frame_id: int
+    size: tuple[float, float]
+    corners: np.ndarray
+
+
+def _surface_placement(spec: SurfaceSpec) -> pin.SE3:
+    z = np.asarray(spec.normal, dtype=float)
+    z /= np.linalg.norm(z)
+    x = np.asarray(spec.tangent, dtype=float)
+    x -= z * (x @ z)
+    if np.linalg.norm(x) < 1e-9:
+        raise InputError(f"surface tangent {spec.tangent} is parallel to its normal {spec.normal}")
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    return pin.SE3(np.column_stack([x, y, z]), np.asarray(spec.center, dtype=float))
+
+
+def urdf_joint_order(urdf: Path) -> list[str]:
+    """Names of the URDF's movable joints in file order (the usual hardware/PyBullet order)."""
+    root = ET.parse(urdf).getroot()
+    return [j.get("name", "") for j in root.findall("joint") if j.get("type") not in ("fixed", "floating")]
+
+
+class RobotModel:
+    """A robot module turned into a Pinocchio model with a free-flyer.
+
+    Locked joints are removed (``pin.buildReducedModel``); everything is looked up by name, since
+    Pinocchio orders joints differently from the URDF.
+
+    Attributes:
+        module: the robot module it was built from.
+        model: the Pinocchio model used by the controller (free-flyer, locked joints removed).
+        collision_model: convex hulls of the module's collision bodies.
+        joint_names: actuated joint names in Pinocchio order (index i ↔ q[7+i], v[6+i], u[i]).
+        q_min, q_max: configuration bounds (nq,), ±inf on the free-flyer.
+        v_max: velocity bounds (nv,) [rad/s], inf on the free-flyer.
+        tau_max: torque bounds (na,) [N·m].
+    """
+
+    def __init__(self, module: RobotModule, source_dir: Path | None = None) -> None:
+        self.module = module
+        self.name = module.name
+        self.urdf_path, package_dirs = module.urdf.resolve(source_dir)
+        full, full_collision, _ = pin.buildModelsFromUrdf(
+            str(self.urdf_path),
+            package_dirs=[str(d) for d in package_dirs],
+            root_joint=pin.JointModelFreeFlyer(),
+        )
+        self.full_model = full
+        full_names = list(full.names)[2:]
+        for jname in module.locked_joints:
+            if jname not in full_names:
+                raise UnknownNameError("joint", jname, full_names)
+        q_lock = pin.neutral(full)
+        lock_ids = []
+        for jname, value in module.locked_joints.items():
+            jid = full.getJointId(jname)
+            q_lock[full.joints[jid].idx_q] = value
+            lock_ids.append(jid)
+        if lock_ids:
+            model, geoms = pin.buildReducedModel(full, [full_collision], lock_ids, q_lock)
+            collision_full = geoms[0]
+        else:
+            model, collision_full = full, full_collision
+        self.model: pin.Model = model
+        self.nq, self.nv = model.nq, model.nv
+        self.na = self.nv - 6
+        self.joint_names: list[str] = list(model.names)[2:]
+        self._joint_index = {n: i for i, n in enumerate(self.joint_names)}
+        self.locked_joints = dict(module.locked_joints)
+
+        self.urdf_order = urdf_joint_order(self.urdf_path)
+        if module.reference_joint_order == "urdf":
+            self.reference_order = [n for n in self.urdf_order if n in self._joint_index]
+        else:
+            for n in module.reference_joint_order:
+                self.joint_index(n)
+            self.reference_order = list(module.reference_joint_order)
+
+        self.q_min = np.full(self.nq, -np.inf)
+        self.q_max = np.full(self.nq, np.inf)
+        self.q_min[7:] = model.lowerPositionLimit[7:]
+        self.q_max[7:] = model.upperPositionLimit[7:]
+        self.v_max = np.full(self.nv, np.inf)
+        self.v_max[6:] = model.velocityLimit[6:]
+        self.tau_max = np.array(model.effortLimit[6:], dtype=float)
+        if module.torque_limits is not None:
+            self.tau_max[:] = module.torque_limits.default
+            self.set_torque_limits(module.torque_limits.joints)
+
+        self.frame_names = [f.name for f in model.frames]
+        self.base_frame = module.base_frame
+        self.base_frame_id = self.frame_id(module.base_frame)
+        self.surfaces: dict[str, Surface] = {}
+        for sname, spec in module.surfaces.items():
+            self._add_surface(sname, spec)
+        for lname, link in module.links_of_interest.items():
+            self.frame_id(link.frame)
+            if link.surface not in self.surfaces:
+                raise UnknownNameError(f"surface (links_of_interest.{lname})", link.surface, list(self.surfaces))
+        self.collision_model = self._build_hulls(collision_full, module.collision_bodies)
+        self.collision_body_names = [g.name for g in self.collision_model.geometryObjects]
+        for pair in module.self_collisions:
+            for body in (pair.body1, pair.body2):
+                if body not in self.collision_body_names:
+                    raise UnknownNameError("collision body", body, self.collision_body_names)
+        self.mass = float(sum(i.mass for i in model.inertias))
+
+    # ----------------------------------------------------------------------------------------- names
+    def joint_index(self, name: str) -> int:
+        """Index of an actuated joint in u (and in q[7:], v[6:])."""
+        try:
+            return self._joint_index[name]
+        except KeyError:
+            raise UnknownNameError("joint", name, self.joint_names) from None
+
+    def frame_id(self, name: str) -> int:
+        """Pinocchio id of a frame (link, sensor or surface frame)."""
+        if not self.model.existFrame(name):
+            raise UnknownNameError("frame", name, self.frame_names)
+        return int(self.model.getFrameId(name))
+
+    def surface(self, name: str) -> Surface:
+        """A contact surface by name."""
+        try:
+            return self.surfaces[name]
+        except KeyError:
+            raise UnknownNameError("surface", name, list(self.surfaces)) from None
+
+    def collision_body(self, name: str) -> int:
+        """Index of a robot collision body (convex hull) in ``collision_model``."""
+        if name not in self.collision_body_names:
+            raise UnknownNameError("collision body", name, self.collision_body_names)
+        return self.collision_body_names.index(name)
+
+    # --------------------------------------------------------------------------------------- limits
+    def set_torque_limits(self, limits: dict[str, float]) -> None:
+        """Override torque limits [N·m] by joint name (locked joints are ignored)."""
+        for jname, value in limits.items():
+            if jname in self.locked_joints:
+                continue
+            if value <= 0:
+                raise InputError(f"torque limit of {jname} must be > 0, got {value}")
+            self.tau_max[self.joint_index(jname)] = value
+
+    # ------------------------------------------------------------------------------------- postures
+    def configuration(self, base_xyz: tuple[float, float, float], base_rpy: tuple[float, float, float],
+                      joints: dict[str, float]) -> np.ndarray:
+        """A configuration vector q (nq,) from a base pose and joint values by name (others 0)."""
+        q = pin.neutral(self.model)
+        q[:3] = base_xyz
+        q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(np.asarray(base_rpy, dtype=float))).coeffs()
+        for jname, value in joints.items():
+            if jname in self.locked_joints:
+                continue
+            q[7 + self.joint_index(jname)] = value
+        return q
+
+    def half_sitting(self) -> np.ndarray:
+        """The module's half-sitting configuration (nq,)."""
+        hs = self.module.half_sitting
+        return self.configuration(hs.base.xyz, hs.base.rpy, hs.joints)
+
+    def joint_map(self, q: np.ndarray) -> dict[str, float]:
+        """Actuated joint values of q by name."""
+        return {n: float(q[7 + i]) for i, n in enumerate(self.joint_names)}
+
+    # ------------------------------------------------------------------------------------- building
+    def _add_surface(self, name: str, spec: SurfaceSpec) -> None:
+        parent = self.frame_id(spec.frame)
+        frame = self.model.frames[parent]
+        placement = frame.placement * _surface_placement(spec)
+        fid = self.model.addFrame(
+            pin.Frame(name, frame.parentJoint, parent, placement, pin.FrameType.OP_FRAME)
+        )
+        self.frame_names.append(name)
+        hx, hy = spec.size[0] / 2, spec.size[1] / 2
+        corners = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
+        self.surfaces[name] = Surface(name, spec.frame, int(fid), (spec.size[0], spec.size[1]), corners)
+
+    def _build_hulls(self, source: pin.GeometryModel, bodies: list[str]) -> pin.GeometryModel:
+        out = pin.GeometryModel()
+        by_link: dict[str, list[pin.GeometryObject]] = {}
+        for geom in source.geometryObjects:
+            by_link.setdefault(self.model.frames[geom.parentFrame].name, []).append(geom)
+        for body in bodies:
+            if body not in by_link:
+                raise UnknownNameError("collision body (a link with a collision mesh)", body, sorted(by_link))
+            geoms = [g for g in by_link[body] if g.name.rsplit("_", 1)[0] == body] or by_link[body]
+            geom = geoms[0]
+            mesh = geom.geometry
+            if hasattr(mesh, "buildConvexHull"):
+                if any(abs(s - 1.0) > 1e-12 for s in geom.meshScale):
+                    raise InputError(f"collision mesh of {body} is scaled; scaled hulls are not supported")
+                mesh.buildConvexHull(True, "Qt")
+                shape = mesh.convex
+            else:
+                shape = geom.geometry
+            out.addGeometryObject(pin.GeometryObject(body, geom.parentJoint, geom.parentFrame,
+                                                     geom.placement, shape))
+        return out

@@ -1,0 +1,151 @@
+"""Robot module schema: everything mcret needs to know about a robot, as data (one YAML file per robot)."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from mcret.errors import InputError
+
+Vec3 = tuple[float, float, float]
+
+
+class Strict(BaseModel):
+    """Base of every schema model: unknown keys are errors, never silently ignored."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class UrdfSource(Strict):
+    """Where the URDF comes from: a file inside an installed Python package, or a plain path.
+
+    ``package_dirs`` for mesh lookup (``package://NAME/...``) is the folder holding the package.
+    """
+
+    package: str | None = None
+    path: str
+
+    def resolve(self, relative_to: Path | None = None) -> tuple[Path, list[Path]]:
+        """Return (urdf file, package dirs) or raise InputError."""
+        if self.package is None:
+            urdf = Path(self.path)
+            if not urdf.is_absolute() and relative_to is not None:
+                urdf = relative_to / urdf
+            if not urdf.is_file():
+                raise InputError(f"URDF file {urdf} does not exist")
+            return urdf, [urdf.parent.parent]
+        try:
+            mod = importlib.import_module(self.package)
+        except ImportError:
+            raise InputError(
+                f"the robot's URDF comes from the Python package {self.package!r}, which is not installed "
+                f"(pip install {self.package.replace('_', '-')})"
+            ) from None
+        root = Path(mod.__file__ or "").parent
+        urdf = root / self.path
+        if not urdf.is_file():
+            raise InputError(f"{self.package} has no file {self.path!r}")
+        return urdf, [root.parent]
+
+
+class BasePose(Strict):
+    """A floating-base pose: position [m] and roll-pitch-yaw [rad]."""
+
+    xyz: Vec3
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class Posture(Strict):
+    """A whole-robot configuration: base pose and joint values by name [rad]; missing joints are 0."""
+
+    base: BasePose
+    joints: dict[str, float] = Field(default_factory=dict)
+
+
+class SurfaceSpec(Strict):
+    """A rectangular contact surface in a link frame.
+
+    Attributes:
+        frame: the link frame the surface is fixed to.
+        center: rectangle centre in that frame [m].
+        normal: outward normal in that frame (out of the robot).
+        tangent: the rectangle's x axis in that frame (made orthogonal to the normal).
+        size: side lengths [m] along the tangent and along normal x tangent.
+    """
+
+    frame: str
+    center: Vec3
+    normal: Vec3
+    tangent: Vec3
+    size: tuple[float, float]
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if min(v) <= 0:
+            raise ValueError("both side lengths must be > 0")
+        return v
+
+
+class LinkOfInterest(Strict):
+    """A link a scenario may track or put in contact, with the contact surface it uses."""
+
+    frame: str
+    surface: str
+
+
+class CollisionPairSpec(Strict):
+    """A pair of bodies kept apart by the velocity damper (8).
+
+    Attributes:
+        body1: robot link (its convex hull).
+        body2: robot link or environment body name.
+        d_i: influence distance δi [m]: the constraint is active below it.
+        d_s: security distance δs [m]: never closer than this.
+        xi: damping ξ [m/s]: the allowed approach speed at d = d_i.
+    """
+
+    body1: str
+    body2: str
+    d_i: float = Field(0.05, gt=0)
+    d_s: float = Field(0.01, ge=0)
+    xi: float = Field(0.5, gt=0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CollisionPairSpec:
+        if self.d_i <= self.d_s:
+            raise ValueError(f"d_i ({self.d_i}) must be larger than d_s ({self.d_s})")
+        return self
+
+
+class TorqueLimits(Strict):
+    """Symmetric torque limits [N·m]: a default and per-joint values."""
+
+    default: float = Field(gt=0)
+    joints: dict[str, float] = Field(default_factory=dict)
+
+
+class PybulletFix(Strict):
+    """PyBullet-specific model fixes."""
+
+    missing_inertial_mass: float = Field(1e-6, gt=0)
+
+
+class RobotModule(Strict):
+    """A robot, described as data."""
+
+    name: str
+    urdf: UrdfSource
+    base_frame: str
+    reference_joint_order: Literal["urdf"] | list[str] = "urdf"
+    locked_joints: dict[str, float] = Field(default_factory=dict)
+    half_sitting: Posture
+    surfaces: dict[str, SurfaceSpec]
+    links_of_interest: dict[str, LinkOfInterest]
+    collision_bodies: list[str] = Field(default_factory=list)
+    self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
+    torque_limits: TorqueLimits | None = None
+    pybullet: PybulletFix = PybulletFix()

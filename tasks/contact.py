@@ -1,0 +1,92 @@
+"""Contacts: non-sliding surface contacts with linearised friction cones at the rectangle's corners.
+
+Each contact carries 4 corners × ``n_generators`` force coefficients f ≥ 0 (constraint 4). The force at a
+corner is Σ_j f_ij g_j, with g_j unit edges of a pyramid inscribed in the Coulomb cone of coefficient μ,
+around −ν (the force the environment exerts pushes into the robot surface).
+The contact wrench at the surface origin (world axes) is W f, and J_Cᵀ Λ_C f of eq. (2) equals J_sᵀ W f
+with J_s the surface frame Jacobian.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mcret.robots.model import Surface
+from mcret.robots.state import RobotState
+
+
+def friction_generators(mu: float, n: int = 4) -> np.ndarray:
+    """(3, n) unit generators of a pyramid inscribed in the friction cone |f_t| ≤ μ f_z (local z)."""
+    if mu <= 0:
+        raise ValueError(f"friction coefficient must be > 0, got {mu}")
+    angles = 2.0 * math.pi * np.arange(n) / n
+    g = np.vstack([mu * np.cos(angles), mu * np.sin(angles), np.ones(n)])
+    return g / np.linalg.norm(g, axis=0)
+
+
+class Contact:
+    """An active (or releasing) contact between a robot surface and the environment.
+
+    Args:
+        name: unique name in the stack (e.g. the link of interest).
+        surface: the robot surface in contact.
+        mu: friction coefficient (default 0.7).
+        n_generators: cone generators per corner (default 4).
+    """
+
+    def __init__(self, name: str, surface: Surface, *, mu: float = 0.7, n_generators: int = 4) -> None:
+        self.name = name
+        self.surface = surface
+        self.frame_id = surface.frame_id
+        self.mu = mu
+        # the environment pushes the robot along −normal (the surface frame's z axis points out of the robot)
+        g = friction_generators(mu, n_generators) * np.array([[1.0], [1.0], [-1.0]])
+        cols = []
+        for corner in surface.corners:
+            cols.append(np.vstack([g, np.cross(corner[:, None].T, g.T).T]))
+        self.W_local = np.hstack(cols)  # (6, 4 * n_generators), surface frame, about the origin
+        self.n_forces = self.W_local.shape[1]
+        self.normal_component = float(-g[2, 0])
+        self.release_ticks_total = 0
+        self.release_ticks_left = 0
+        self.release_bound = math.inf
+
+    @property
+    def releasing(self) -> bool:
+        """True while the force hand-off to zero is running."""
+        return self.release_ticks_total > 0
+
+    def start_release(self, ticks: int, current_forces: np.ndarray | None) -> None:
+        """Ramp every force coefficient's upper bound linearly to 0 over ``ticks`` control ticks."""
+        self.release_ticks_total = max(1, ticks)
+        self.release_ticks_left = self.release_ticks_total
+        peak = float(np.max(current_forces)) if current_forces is not None and current_forces.size else 0.0
+        self.release_bound = max(peak, 1e-9)
+
+    def force_upper_bound(self) -> float:
+        """Current upper bound of the force coefficients [N] (inf when not releasing)."""
+        if not self.releasing:
+            return math.inf
+        return self.release_bound * self.release_ticks_left / self.release_ticks_total
+
+    def wrench_matrix(self, state: RobotState) -> np.ndarray:
+        """(6, n_forces) map from force coefficients to the wrench at the surface origin, world axes."""
+        R = state.frame_pose(self.frame_id).rotation
+        out = np.empty_like(self.W_local)
+        out[:3] = R @ self.W_local[:3]
+        out[3:] = R @ self.W_local[3:]
+        return out
+
+    def corner_forces(self, state: RobotState, f: np.ndarray) -> np.ndarray:
+        """(4, 3) world-frame force at each corner [N] from the coefficients f."""
+        R = state.frame_pose(self.frame_id).rotation
+        k = self.n_forces // 4
+        G = self.W_local[:3, :k]
+        return (R @ (G @ f.reshape(4, k).T)).T
+
+    def world_corners(self, state: RobotState) -> np.ndarray:
+        """(4, 3) corner positions in the world [m]."""
+        pose = state.frame_pose(self.frame_id)
+        return (pose.rotation @ self.surface.corners.T).T + pose.translation

@@ -1,0 +1,145 @@
+"""Tasks on robot frames: position (world or relative to the base), orientation, contact normal."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from mcret.robots.state import RobotState
+from mcret.tasks.base import Task
+
+
+def _skew(w: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+
+
+class PositionTask(Task):
+    """Position of a frame origin [m].
+
+    With ``relative_to`` = a base frame id, the task is the position of the frame with respect to the
+    base, in the base's axes: x = R_bᵀ (p − p_b) (the paper's link task, relative to the waist link).
+
+    Args:
+        frame_id: Pinocchio frame id (a link or surface frame).
+        relative_to: None for world coordinates, or the id of the base frame.
+    """
+
+    def __init__(self, name: str, frame_id: int, *, relative_to: int | None = None, **kw: object) -> None:
+        super().__init__(name, 3, **kw)  # type: ignore[arg-type]
+        self.frame_id = frame_id
+        self.relative_to = relative_to
+        self.target = np.zeros(3)
+
+    def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
+                   acceleration: np.ndarray | None = None) -> None:
+        """Reference position [m] (and its derivatives) in world or base coordinates."""
+        self.target = np.asarray(position, dtype=float).copy()
+        self.set_reference_derivatives(velocity, acceleration)
+
+    def value(self, state: RobotState) -> np.ndarray:
+        """Current task value [m]."""
+        p = state.frame_pose(self.frame_id).translation
+        if self.relative_to is None:
+            return p.copy()
+        base = state.frame_pose(self.relative_to)
+        return base.rotation.T @ (p - base.translation)
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self.target - self.value(state)
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        J = state.frame_jacobian(self.frame_id)[:3]
+        if self.relative_to is None:
+            return J
+        base = state.frame_pose(self.relative_to)
+        Jb = state.frame_jacobian(self.relative_to)
+        d = state.frame_pose(self.frame_id).translation - base.translation
+        return base.rotation.T @ (J - Jb[:3] + _skew(d) @ Jb[3:])
+
+    def compute_velocity(self, state: RobotState) -> np.ndarray:
+        vp = state.frame_velocity(self.frame_id)[:3]
+        if self.relative_to is None:
+            return vp
+        return self.compute_jacobian(state) @ state.v
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        ap = state.frame_drift(self.frame_id)[:3]
+        if self.relative_to is None:
+            return ap
+        base = state.frame_pose(self.relative_to)
+        vb = state.frame_velocity(self.relative_to)
+        ab = state.frame_drift(self.relative_to)
+        vp = state.frame_velocity(self.frame_id)[:3]
+        w, alpha = vb[3:], ab[3:]
+        d = state.frame_pose(self.frame_id).translation - base.translation
+        dv = vp - vb[:3]
+        y = dv - np.cross(w, d)
+        return base.rotation.T @ (ap - ab[:3] - np.cross(alpha, d) - np.cross(w, dv) - np.cross(w, y))
+
+
+class OrientationTask(Task):
+    """Orientation of a frame in the world; error e = log₃(R_ref R_ᵀ) [rad], velocities are ω."""
+
+    def __init__(self, name: str, frame_id: int, **kw: object) -> None:
+        super().__init__(name, 3, **kw)  # type: ignore[arg-type]
+        self.frame_id = frame_id
+        self.target = np.eye(3)
+
+    def set_target(self, rotation: np.ndarray, angular_velocity: np.ndarray | None = None,
+                   angular_acceleration: np.ndarray | None = None) -> None:
+        """Reference rotation matrix (world), with optional ω_ref [rad/s] and α_ref [rad/s²]."""
+        self.target = np.asarray(rotation, dtype=float).copy()
+        self.set_reference_derivatives(angular_velocity, angular_acceleration)
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return pin.log3(self.target @ state.frame_pose(self.frame_id).rotation.T)
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return state.frame_jacobian(self.frame_id)[3:]
+
+    def compute_velocity(self, state: RobotState) -> np.ndarray:
+        return state.frame_velocity(self.frame_id)[3:]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        return state.frame_drift(self.frame_id)[3:]
+
+
+class ContactNormalTask(Task):
+    """Contact orientation task φ = ⟨ν_link | −ν_env⟩ → 1 (eqs. 11 and 17), one dimension.
+
+    ν_link is the surface frame's z axis (out of the robot) and ν_env the environment surface's outward
+    normal, so φ = 1 when the two surfaces face each other. The paper writes the same quantity with the
+    environment normal pointing into the environment.
+
+    Args:
+        frame_id: the robot surface frame.
+        env_normal: outward normal of the environment surface (world).
+    """
+
+    def __init__(self, name: str, frame_id: int, env_normal: np.ndarray | list[float], **kw: object) -> None:
+        super().__init__(name, 1, **kw)  # type: ignore[arg-type]
+        self.frame_id = frame_id
+        self.set_normal(env_normal)
+        self.target = np.ones(1)
+
+    def set_normal(self, env_normal: np.ndarray | list[float]) -> None:
+        """Set the environment surface's outward normal (normalised here)."""
+        n = np.asarray(env_normal, dtype=float)
+        self.m = -n / np.linalg.norm(n)
+
+    def value(self, state: RobotState) -> np.ndarray:
+        """φ in [−1, 1]."""
+        return np.array([state.frame_pose(self.frame_id).rotation[:, 2] @ self.m])
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self.target - self.value(state)
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        n = state.frame_pose(self.frame_id).rotation[:, 2]
+        return (np.cross(n, self.m) @ state.frame_jacobian(self.frame_id)[3:])[None, :]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        n = state.frame_pose(self.frame_id).rotation[:, 2]
+        w = state.frame_velocity(self.frame_id)[3:]
+        alpha = state.frame_drift(self.frame_id)[3:]
+        return np.array([np.cross(n, self.m) @ alpha + np.cross(w, np.cross(w, n)) @ self.m])

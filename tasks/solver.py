@@ -1,0 +1,135 @@
+"""QP solvers: proxsuite's native dense API (box bounds, warm start), or any qpsolvers backend by name."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mcret.errors import RunFailed
+from mcret.tasks.problem import QPProblem
+
+_BIG = 1e20  # proxsuite's "no bound"
+
+
+class QPError(RunFailed):
+    """The QP could not be solved (infeasible, not converged, or not finite).
+
+    Attributes:
+        problem: the problem that failed.
+        status: the solver's status text.
+    """
+
+    def __init__(self, message: str, problem: QPProblem, status: str) -> None:
+        super().__init__(message)
+        self.problem = problem
+        self.status = status
+
+
+def _finite(a: np.ndarray) -> np.ndarray:
+    return np.clip(a, -_BIG, _BIG)
+
+
+class ProxsuiteSolver:
+    """proxsuite ``proxqp.dense.QP`` with box constraints, reused and warm-started across ticks.
+
+    The solver object is rebuilt only when the problem's dimensions change (a contact added or removed).
+
+    Args:
+        eps_abs: absolute primal/dual tolerance.
+        max_iter: iteration cap.
+    """
+
+    name = "proxsuite"
+
+    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 1000) -> None:
+        import proxsuite
+
+        self._proxsuite = proxsuite
+        self.eps_abs = eps_abs
+        self.max_iter = max_iter
+        self._qp: object | None = None
+        self._shape: tuple[int, int, int] | None = None
+        self.iterations = 0
+
+    def reset(self) -> None:
+        """Forget the warm start."""
+        self._qp = None
+        self._shape = None
+
+    def solve(self, problem: QPProblem) -> np.ndarray:
+        """Solve ``problem``; raise :class:`QPError` unless the result is solved and finite."""
+        px = self._proxsuite.proxqp
+        n, n_eq, n_in = problem.shape
+        A = problem.A if n_eq else None
+        b = problem.b if n_eq else None
+        C = problem.C if n_in else None
+        lo = _finite(problem.l) if n_in else None
+        up = _finite(problem.u) if n_in else None
+        lb, ub = _finite(problem.lb), _finite(problem.ub)
+        if self._shape != (n, n_eq, n_in) or self._qp is None:
+            qp = px.dense.QP(n, n_eq, n_in, True)
+            qp.settings.eps_abs = self.eps_abs
+            qp.settings.eps_rel = 0.0
+            qp.settings.max_iter = self.max_iter
+            qp.settings.verbose = False
+            qp.settings.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+            qp.init(problem.H, problem.g, A, b, C, lo, up, lb, ub)
+            qp.solve()
+            # warm start only once a previous result exists (asking for it earlier crashes proxsuite)
+            qp.settings.initial_guess = px.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self._qp, self._shape = qp, (n, n_eq, n_in)
+        else:
+            qp = self._qp
+            qp.update(problem.H, problem.g, A, b, C, lo, up, lb, ub, update_preconditioner=True)
+            qp.solve()
+        info = qp.results.info
+        self.iterations = int(info.iter)
+        x = np.array(qp.results.x)
+        if info.status != px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
+            self.reset()
+            raise QPError(f"proxsuite: {info.status.name} after {info.iter} iterations "
+                          f"(primal residual {info.pri_res:.3g}, dual residual {info.dua_res:.3g})",
+                          problem, info.status.name)
+        return x
+
+
+class QpsolversSolver:
+    """Any solver of the ``qpsolvers`` package, by name (``daqp``, ``osqp``, ``quadprog``, ...)."""
+
+    def __init__(self, name: str) -> None:
+        import qpsolvers
+
+        if name not in qpsolvers.available_solvers:
+            from mcret.errors import InputError
+
+            raise InputError(f"QP solver {name!r} is not available here; installed: "
+                             f"{', '.join(qpsolvers.available_solvers)} (pip install qpsolvers[{name}])")
+        self._qpsolvers = qpsolvers
+        self.name = name
+        self.iterations = 0
+
+    def reset(self) -> None:
+        """No state to forget."""
+
+    def solve(self, problem: QPProblem) -> np.ndarray:
+        """Solve through ``qpsolvers.solve_problem``; inequality rows become two-sided G x ≤ h."""
+        qs = self._qpsolvers
+        rows_G, rows_h = [], []
+        if problem.C.shape[0]:
+            up_ok, lo_ok = np.isfinite(problem.u), np.isfinite(problem.l)
+            rows_G += [problem.C[up_ok], -problem.C[lo_ok]]
+            rows_h += [problem.u[up_ok], -problem.l[lo_ok]]
+        G = np.vstack(rows_G) if rows_G else None
+        h = np.concatenate(rows_h) if rows_h else None
+        qp = qs.Problem(problem.H, problem.g, G, h, problem.A if problem.A.shape[0] else None,
+                        problem.b if problem.A.shape[0] else None,
+                        np.where(np.isfinite(problem.lb), problem.lb, -_BIG),
+                        np.where(np.isfinite(problem.ub), problem.ub, _BIG))
+        sol = qs.solve_problem(qp, solver=self.name)
+        if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
+            raise QPError(f"{self.name}: no solution found", problem, "not found")
+        return np.asarray(sol.x)
+
+
+def make_solver(name: str = "proxsuite") -> ProxsuiteSolver | QpsolversSolver:
+    """``"proxsuite"`` (native dense API, the default) or any qpsolvers solver name."""
+    return ProxsuiteSolver() if name == "proxsuite" else QpsolversSolver(name)

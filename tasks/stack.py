@@ -1,0 +1,258 @@
+"""The shared task stack: tasks, contacts and constraints assembled into one QP per tick.
+
+Modes (paper, section II–III):
+
+- ``kinematic`` (12): variables q̈; constraints (6)–(8). Active contacts, if any, are held by (3) alone.
+- ``dynamic`` (13)/(16): variables q̈, u, f; constraints (2)–(8).
+
+Dynamic formulations:
+
+- ``reduced`` (default): u is eliminated. Only the 6 floating-base rows of (2) stay as equalities;
+  u = M_a q̈ + N_a − (J_Cᵀ Λ f)_a is recovered from the actuated rows and (5) becomes rows on (q̈, f).
+- ``full``: x = (q̈, u, f) with all nv rows of (2) as equalities and (5) as box bounds.
+
+The non-sliding constraint (3) is used in the velocity-stabilised form
+``J_C q̈ + J̇_C q̇ = −γ J_C q̇`` with γ = 1/Δt by default, which removes any measured contact velocity in one
+control period instead of letting it drift.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Literal
+
+import numpy as np
+
+from mcret.robots.model import RobotModel
+from mcret.robots.state import RobotState
+from mcret.tasks.base import Task
+from mcret.tasks.collision import CollisionAvoidance
+from mcret.tasks.contact import Contact
+from mcret.tasks.limits import joint_acceleration_bounds
+from mcret.tasks.problem import QPProblem, Solution, VariableLayout
+from mcret.tasks.solver import ProxsuiteSolver, QpsolversSolver, make_solver
+
+Mode = Literal["kinematic", "dynamic"]
+
+
+class TaskStack:
+    """Tasks, contacts and constraints of the controller, turned into a QP at every tick.
+
+    Args:
+        robot: the robot model.
+        dt: control period Δt [s].
+        mode: ``"kinematic"`` or ``"dynamic"``.
+        formulation: ``"reduced"`` (torques eliminated) or ``"full"``.
+        solver: ``"proxsuite"`` or any qpsolvers name.
+        contact_gain: γ of the stabilised contact constraint [1/s] (default 1/Δt).
+        qdd_regularization: weight of ‖q̈‖² added to the cost.
+        force_regularization: weight of ‖f‖² added to the cost [1/N²].
+    """
+
+    def __init__(self, robot: RobotModel, *, dt: float = 0.005, mode: Mode = "kinematic",
+                 formulation: Literal["reduced", "full"] = "reduced", solver: str = "proxsuite",
+                 contact_gain: float | None = None, qdd_regularization: float = 1e-6,
+                 force_regularization: float = 1e-5) -> None:
+        if dt <= 0:
+            raise ValueError("dt must be > 0")
+        self.robot = robot
+        self.dt = dt
+        self.mode: Mode = mode
+        self.formulation = formulation
+        self.solver: ProxsuiteSolver | QpsolversSolver = make_solver(solver)
+        self.contact_gain = 1.0 / dt if contact_gain is None else contact_gain
+        self.qdd_regularization = qdd_regularization
+        self.force_regularization = force_regularization
+        self.tasks: dict[str, Task] = {}
+        self.contacts: dict[str, Contact] = {}
+        self.collisions: CollisionAvoidance | None = None
+        self.last_forces: dict[str, np.ndarray] = {}
+        self.last_problem: QPProblem | None = None
+        na = robot.na
+        self._S = np.vstack([np.zeros((6, na)), np.eye(na)])
+
+    # ------------------------------------------------------------------------------ configuration
+    def set_mode(self, mode: Mode) -> None:
+        """Switch between the kinematic and dynamic QP."""
+        if mode != self.mode:
+            self.mode = mode
+            self.solver.reset()
+
+    def add_task(self, task: Task) -> Task:
+        """Add a task (its name must be new)."""
+        if task.name in self.tasks:
+            raise ValueError(f"the stack already has a task named {task.name!r}")
+        self.tasks[task.name] = task
+        return task
+
+    def remove_task(self, name: str) -> Task:
+        """Remove a task by name and return it."""
+        try:
+            return self.tasks.pop(name)
+        except KeyError:
+            raise KeyError(f"no task named {name!r}; tasks: {', '.join(self.tasks)}") from None
+
+    def add_contact(self, contact: Contact) -> Contact:
+        """Add a contact to the active set C (takes effect at the next build)."""
+        if contact.name in self.contacts:
+            raise ValueError(f"the stack already has a contact named {contact.name!r}")
+        self.contacts[contact.name] = contact
+        return contact
+
+    def remove_contact(self, name: str, handoff: float = 0.0) -> None:
+        """Remove a contact now, or after ramping its forces to zero over ``handoff`` seconds.
+
+        While the hand-off runs the contact still holds its surface fixed; it leaves C when its forces
+        have reached zero.
+        """
+        if name not in self.contacts:
+            raise KeyError(f"no contact named {name!r}; contacts: {', '.join(self.contacts)}")
+        if handoff <= 0:
+            del self.contacts[name]
+            self.last_forces.pop(name, None)
+            return
+        self.contacts[name].start_release(int(math.ceil(handoff / self.dt)), self.last_forces.get(name))
+
+    def set_collisions(self, collisions: CollisionAvoidance | None) -> None:
+        """Set the collision pairs kept apart by constraint (8)."""
+        self.collisions = collisions
+
+    # ------------------------------------------------------------------------------------ building
+    def _task_cost(self, state: RobotState, nv: int) -> tuple[np.ndarray, np.ndarray]:
+        if not self.tasks:
+            return np.zeros((nv, nv)), np.zeros(nv)
+        parts = [t.least_squares(state) for t in self.tasks.values()]
+        A = np.vstack([p[0] for p in parts])
+        r = np.concatenate([p[1] for p in parts])
+        return A.T @ A, -(A.T @ r)
+
+    def build(self, state: RobotState) -> QPProblem:
+        """Assemble the QP at ``state`` (the caller has run ``state.update``)."""
+        robot, nv, na, dt = self.robot, self.robot.nv, self.robot.na, self.dt
+        dynamic = self.mode == "dynamic"
+        contacts = list(self.contacts.values())
+        layout = VariableLayout(nv=nv)
+        if dynamic and self.formulation == "full":
+            layout.n_torque = na
+        offset = nv + layout.n_torque
+        if dynamic:
+            for c in contacts:
+                layout.forces[c.name] = slice(offset, offset + c.n_forces)
+                offset += c.n_forces
+        n = offset
+        nf = n - nv - layout.n_torque
+
+        H = np.zeros((n, n))
+        g = np.zeros(n)
+        Hqq, gq = self._task_cost(state, nv)
+        H[:nv, :nv] = Hqq
+        g[:nv] = gq
+        H[np.arange(nv), np.arange(nv)] += self.qdd_regularization
+        if nf:
+            idx = np.arange(nv + layout.n_torque, n)
+            H[idx, idx] += self.force_regularization
+
+        lb = np.full(n, -np.inf)
+        ub = np.full(n, np.inf)
+        lb[6:nv], ub[6:nv] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:],
+                                                       robot.q_max[7:], robot.v_max[6:], dt)
+
+        # non-sliding contacts (3), stabilised
+        eq_rows: list[np.ndarray] = []
+        eq_rhs: list[np.ndarray] = []
+        JtW = np.zeros((nv, nf))
+        for c in contacts:
+            Jc = state.frame_jacobian(c.frame_id)
+            row = np.zeros((6, n))
+            row[:, :nv] = Jc
+            eq_rows.append(row)
+            eq_rhs.append(-state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id))
+            if dynamic:
+                sl = layout.forces[c.name]
+                cols = slice(sl.start - nv - layout.n_torque, sl.stop - nv - layout.n_torque)
+                JtW[:, cols] = Jc.T @ c.wrench_matrix(state)
+                lb[sl] = 0.0
+                ub[sl] = c.force_upper_bound()
+
+        in_rows: list[np.ndarray] = []
+        in_lo: list[np.ndarray] = []
+        in_up: list[np.ndarray] = []
+        if dynamic:
+            M, N = state.mass_matrix, state.nonlinear_effects
+            f_cols = slice(nv + layout.n_torque, n)
+            if self.formulation == "full":
+                dyn = np.zeros((nv, n))
+                dyn[:, :nv] = M
+                dyn[:, layout.torque] = -self._S
+                dyn[:, f_cols] = -JtW
+                eq_rows.insert(0, dyn)
+                eq_rhs.insert(0, -N)
+                lb[layout.torque], ub[layout.torque] = -robot.tau_max, robot.tau_max
+            else:
+                dyn = np.zeros((6, n))
+                dyn[:, :nv] = M[:6]
+                dyn[:, f_cols] = -JtW[:6]
+                eq_rows.insert(0, dyn)
+                eq_rhs.insert(0, -N[:6])
+                tau_rows = np.zeros((na, n))
+                tau_rows[:, :nv] = M[6:]
+                tau_rows[:, f_cols] = -JtW[6:]
+                in_rows.append(tau_rows)
+                in_lo.append(-robot.tau_max - N[6:])
+                in_up.append(robot.tau_max - N[6:])
+        if self.collisions is not None and len(self.collisions):
+            self.collisions.update(state)
+            Jd, lower = self.collisions.rows(state, dt)
+            rows = np.zeros((Jd.shape[0], n))
+            rows[:, :nv] = Jd
+            in_rows.append(rows)
+            in_lo.append(lower)
+            in_up.append(np.full(Jd.shape[0], np.inf))
+
+        A = np.vstack(eq_rows) if eq_rows else np.zeros((0, n))
+        b = np.concatenate(eq_rhs) if eq_rhs else np.zeros(0)
+        C = np.vstack(in_rows) if in_rows else np.zeros((0, n))
+        lo = np.concatenate(in_lo) if in_lo else np.zeros(0)
+        up = np.concatenate(in_up) if in_up else np.zeros(0)
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, JtW if dynamic else None)
+
+    # ------------------------------------------------------------------------------------- solving
+    def solve(self, state: RobotState) -> Solution:
+        """Build and solve the QP at ``state``; advance contact hand-offs.
+
+        Raises:
+            QPError: the QP is infeasible or the solver failed (the error carries the problem).
+        """
+        t0 = time.perf_counter()
+        problem = self.build(state)
+        t1 = time.perf_counter()
+        x = self.solver.solve(problem)
+        t2 = time.perf_counter()
+        self.last_problem = problem
+        layout = problem.layout
+        nv = layout.nv
+        qdd = x[:nv]
+        tau = None
+        forces: dict[str, np.ndarray] = {}
+        wrenches: dict[str, np.ndarray] = {}
+        if self.mode == "dynamic":
+            f = x[nv + layout.n_torque:]
+            if self.formulation == "full":
+                tau = x[layout.torque].copy()
+            else:
+                assert problem.JtW is not None
+                tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
+            for name, sl in layout.forces.items():
+                forces[name] = x[sl].copy()
+                wrenches[name] = self.contacts[name].wrench_matrix(state) @ forces[name]
+        self.last_forces = forces
+        for c in list(self.contacts.values()):
+            if c.releasing:
+                if c.release_ticks_left <= 0:
+                    del self.contacts[c.name]
+                    self.last_forces.pop(c.name, None)
+                else:
+                    c.release_ticks_left -= 1
+        return Solution(qdd.copy(), tau, forces, wrenches, x, build_time=t1 - t0, solve_time=t2 - t1,
+                        iterations=self.solver.iterations)

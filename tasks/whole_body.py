@@ -1,0 +1,62 @@
+"""Whole-body tasks: centre of mass and joint posture."""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+
+from mcret.robots.state import RobotState
+from mcret.tasks.base import Task
+
+
+class CoMTask(Task):
+    """Centre of mass [m]: its ground projection (``axes="xy"``, the paper's c) or the full 3D point."""
+
+    def __init__(self, name: str, *, axes: Literal["xy", "xyz"] = "xy", **kw: object) -> None:
+        self.rows = [0, 1] if axes == "xy" else [0, 1, 2]
+        super().__init__(name, len(self.rows), **kw)  # type: ignore[arg-type]
+        self.target = np.zeros(len(self.rows))
+
+    def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
+                   acceleration: np.ndarray | None = None) -> None:
+        """CoM target [m] on the task's axes."""
+        self.target = np.asarray(position, dtype=float)[: len(self.rows)].copy()
+        self.set_reference_derivatives(velocity, acceleration)
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self.target - state.com[self.rows]
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return state.com_jacobian[self.rows]
+
+    def compute_velocity(self, state: RobotState) -> np.ndarray:
+        return state.com_velocity[self.rows]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        return state.com_drift[self.rows]
+
+
+class PostureTask(Task):
+    """Actuated-joint posture [rad] (the paper's low-weight q → q⁰ task, default half-sitting)."""
+
+    def __init__(self, name: str, nv: int, target: np.ndarray, **kw: object) -> None:
+        super().__init__(name, nv - 6, **kw)  # type: ignore[arg-type]
+        self._J = np.hstack([np.zeros((nv - 6, 6)), np.eye(nv - 6)])
+        self.target = np.asarray(target, dtype=float)[-(nv - 6):].copy()
+
+    def set_target(self, joints: np.ndarray) -> None:
+        """Target joint values (na,) [rad] or a full configuration (its actuated part is used)."""
+        self.target = np.asarray(joints, dtype=float)[-self.dim:].copy()
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self.target - state.q[7:]
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        return self._J
+
+    def compute_velocity(self, state: RobotState) -> np.ndarray:
+        return state.v[6:]
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        return np.zeros(self.dim)
