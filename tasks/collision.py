@@ -7,6 +7,12 @@ Below the influence distance d_i the QP enforces (8):
     d̈ ≥ (1/Δt) (−ξ (d − d_s)/(d_i − d_s) − ḋ)
 
 so that the approach speed after one tick is at most ξ (d − d_s)/(d_i − d_s).
+
+A robot hull approaching a flat environment box face-to-face has no unique witness point: it jumps
+between hull corners from tick to tick, and constraining only one lets the others rotate through the
+security distance. For robot ↔ environment-box pairs the rows are therefore written for the
+``box_points`` hull vertices closest to the box (exact vertex-to-box distances), which bounds the whole
+face; hull ↔ hull pairs use coal's witness points.
 """
 
 from __future__ import annotations
@@ -55,10 +61,11 @@ class CollisionAvoidance:
         robot: robot model (its convex hulls).
         pairs: pairs of bodies (robot link names, or environment body names as body2).
         environment: fixed environment bodies.
+        box_points: rows per robot ↔ environment-box pair (closest hull vertices).
     """
 
     def __init__(self, robot: RobotModel, pairs: list[CollisionPairSpec],
-                 environment: list[EnvironmentBody] | None = None) -> None:
+                 environment: list[EnvironmentBody] | None = None, box_points: int = 4) -> None:
         self.robot = robot
         self.geom = pin.GeometryModel()
         for g in robot.collision_model.geometryObjects:
@@ -81,6 +88,17 @@ class CollisionAvoidance:
             self.geom.addCollisionPair(pin.CollisionPair(i1, i2))
             self._joints.append((self.geom.geometryObjects[i1].parentJoint,
                                  self.geom.geometryObjects[i2].parentJoint))
+        # robot-vs-box pairs: hull vertices in the joint frame, and the box's frame and half sizes
+        self.box_points = box_points
+        self._box_pairs: dict[int, tuple[np.ndarray, pin.SE3, np.ndarray, int]] = {}
+        for k, spec in enumerate(self.pairs):
+            g1 = self.geom.geometryObjects[names.index(spec.body1)]
+            g2 = self.geom.geometryObjects[names.index(spec.body2)]
+            if g2.parentJoint == 0 and isinstance(g2.geometry, coal.Box) and hasattr(g1.geometry, "points"):
+                pts = np.array([g1.geometry.point(i) for i in range(g1.geometry.num_points)])
+                in_joint = (g1.placement.rotation @ pts.T).T + g1.placement.translation
+                self._box_pairs[k] = (in_joint, g2.placement, np.array(g2.geometry.halfSide), g1.parentJoint)
+        self.n_rows = sum(box_points if k in self._box_pairs else 1 for k in range(len(self.pairs)))
         self.gdata = pin.GeometryData(self.geom)
         for req in self.gdata.distanceRequests:
             req.enable_signed_distance = True
@@ -90,7 +108,7 @@ class CollisionAvoidance:
         self.readings: list[PairReading] = []
 
     def __len__(self) -> int:
-        return len(self.pairs)
+        return self.n_rows
 
     def update(self, state: RobotState) -> None:
         """Compute every pair's distance and witness points at the state's configuration."""
@@ -122,27 +140,62 @@ class CollisionAvoidance:
         acc = a_o + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
         return J, vel, acc
 
+    def _box_vertex_readings(self, state: RobotState, k: int) -> list[PairReading]:
+        """The ``box_points`` hull vertices nearest the box of pair k, as (vertex, box point) readings."""
+        verts, box_pose, half, jid = self._box_pairs[k]
+        oMi = state.data.oMi[jid]
+        world = (oMi.rotation @ verts.T).T + oMi.translation
+        local = (world - box_pose.translation) @ box_pose.rotation
+        clamped = np.clip(local, -half, half)
+        gap = local - clamped
+        dist = np.linalg.norm(gap, axis=1)
+        inside = dist < 1e-12
+        if inside.any():  # penetrating vertices: depth to the nearest face, negative
+            depth = half - np.abs(local[inside])
+            dist[inside] = -depth.min(axis=1)
+        order = np.argsort(dist)[: self.box_points]
+        out = []
+        for i in order:
+            if dist[i] > 0:
+                n_local = -gap[i] / dist[i]  # from the vertex toward the box
+                point2 = clamped[i]
+            else:
+                axis = int(np.argmin(half - np.abs(local[i])))
+                n_local = np.zeros(3)
+                n_local[axis] = np.sign(local[i, axis]) or 1.0
+                point2 = local[i].copy()
+                point2[axis] = n_local[axis] * half[axis]
+            out.append(PairReading(float(dist[i]), world[i], box_pose.rotation @ point2 + box_pose.translation,
+                                   box_pose.rotation @ n_local))
+        return out
+
     def rows(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """Rows of constraint (8): ``Jd q̈ ≥ lower`` for every pair (lower = −inf beyond d_i).
+        """Rows of constraint (8): ``Jd q̈ ≥ lower`` (lower = −inf for points beyond d_i).
 
         Returns:
-            (Jd (n_pairs, nv), lower (n_pairs,)).
+            (Jd (n_rows, nv), lower (n_rows,)), one row per pair, ``box_points`` rows per box pair.
         """
-        n_pairs = len(self.pairs)
-        Jd = np.zeros((n_pairs, state.model.nv))
-        lower = np.full(n_pairs, -np.inf)
+        Jd = np.zeros((self.n_rows, state.model.nv))
+        lower = np.full(self.n_rows, -np.inf)
+        row = 0
         for k, (reading, (j1, j2)) in enumerate(zip(self.readings, self._joints, strict=True)):
-            if reading.distance >= self.d_i[k]:
-                continue
-            J1, v1, a1 = self._point(state, j1, reading.point1)
-            J2, v2, a2 = self._point(state, j2, reading.point2)
-            n = reading.normal
-            Jd[k] = n @ (J2 - J1)
-            d_dot = n @ (v2 - v1)
-            drift = n @ (a2 - a1)
-            d = reading.distance
-            ratio = (d - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
-            lower[k] = (-self.xi[k] * ratio - d_dot) / dt - drift
+            if k in self._box_pairs:
+                candidates = self._box_vertex_readings(state, k)
+                count = self.box_points
+            else:
+                candidates = [reading]
+                count = 1
+            for r, cand in enumerate(candidates):
+                if cand.distance >= self.d_i[k]:
+                    continue
+                J1, v1, a1 = self._point(state, j1, cand.point1)
+                J2, v2, a2 = self._point(state, j2, cand.point2)
+                n = cand.normal
+                Jd[row + r] = n @ (J2 - J1)
+                d_dot = n @ (v2 - v1)
+                ratio = (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
+                lower[row + r] = (-self.xi[k] * ratio - d_dot) / dt - n @ (a2 - a1)
+            row += count
         return Jd, lower
 
 

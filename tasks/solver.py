@@ -40,7 +40,7 @@ class ProxsuiteSolver:
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-6, max_iter: int = 1000) -> None:
+    def __init__(self, eps_abs: float = 1e-7, max_iter: int = 1000) -> None:
         import proxsuite
 
         self._proxsuite = proxsuite

@@ -64,6 +64,7 @@ class TaskStack:
         self.contact_gain = 1.0 / dt if contact_gain is None else contact_gain
         self.qdd_regularization = qdd_regularization
         self.force_regularization = force_regularization
+        self.fixed_base = False
         self.tasks: dict[str, Task] = {}
         self.contacts: dict[str, Contact] = {}
         self.collisions: CollisionAvoidance | None = None
@@ -78,6 +79,10 @@ class TaskStack:
         if mode != self.mode:
             self.mode = mode
             self.solver.reset()
+
+    def set_fixed_base(self, fixed: bool) -> None:
+        """Hold the floating base still (the robot hangs on its lifter): q̈_base = −q̇_base/Δt."""
+        self.fixed_base = fixed
 
     def add_task(self, task: Task) -> Task:
         """Add a task (its name must be new)."""
@@ -155,6 +160,8 @@ class TaskStack:
 
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
+        if self.fixed_base:
+            lb[:6] = ub[:6] = -state.v[:6] / dt
         lb[6:nv], ub[6:nv] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:],
                                                        robot.q_max[7:], robot.v_max[6:], dt)
 
@@ -237,7 +244,9 @@ class TaskStack:
         forces: dict[str, np.ndarray] = {}
         wrenches: dict[str, np.ndarray] = {}
         if self.mode == "dynamic":
-            f = x[nv + layout.n_torque:]
+            # project the solver's ~eps_abs negative coefficients onto f ≥ 0 before recovering u from them
+            f = np.maximum(x[nv + layout.n_torque:], 0.0)
+            x[nv + layout.n_torque:] = f
             if self.formulation == "full":
                 tau = x[layout.torque].copy()
             else:

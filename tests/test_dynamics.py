@@ -1,0 +1,95 @@
+"""Dynamic-mode QP solutions against Pinocchio's RNEA and point-force Jacobians (constraints 2–5)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mcret.robots import RobotModel, RobotState
+from mcret.tasks import CoMTask, Contact, PositionTask, PostureTask, TaskStack, friction_generators
+
+
+def _standing_stack(robot: RobotModel, formulation: str, hands: bool = False) -> tuple[TaskStack, RobotState]:
+    state = RobotState(robot)
+    stack = TaskStack(robot, mode="dynamic", formulation=formulation)  # type: ignore[arg-type]
+    names = ["RightSole", "LeftSole"] + (["RightPalm", "LeftPalm"] if hands else [])
+    for name in names:
+        stack.add_contact(Contact(name, robot.surface(name)))
+    com = stack.add_task(CoMTask("com", stiffness=10, weight=1000))
+    com.set_target(state.com + np.array([0.03, -0.02, 0.0]))  # type: ignore[attr-defined]
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=1))
+    rh = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=40, weight=100))
+    rh.set_target(state.frame_pose(robot.surface("RightPalm").frame_id).translation + [0.1, 0, 0.1])  # type: ignore[attr-defined]
+    return stack, state
+
+
+def _point_force_torques(robot: RobotModel, state: RobotState, stack: TaskStack, forces: dict) -> np.ndarray:
+    """Σ J_cornerᵀ F_corner, from each corner's own point Jacobian (independent of the wrench map)."""
+    total = np.zeros(robot.nv)
+    for name, f in forces.items():
+        contact = stack.contacts[name]
+        pose = state.frame_pose(contact.frame_id)
+        Jf = state.frame_jacobian(contact.frame_id)
+        g = friction_generators(contact.mu) * np.array([[1.0], [1.0], [-1.0]])
+        for i, corner in enumerate(contact.surface.corners):
+            F = pose.rotation @ (g @ f[4 * i:4 * i + 4])
+            r = pose.rotation @ corner
+            J_point = Jf[:3] - pin.skew(r) @ Jf[3:]
+            total += J_point.T @ F
+    return total
+
+
+@pytest.mark.parametrize("formulation", ["reduced", "full"])
+@pytest.mark.parametrize("hands", [False, True])
+def test_dynamics_residual_forces_and_torques(robot: RobotModel, formulation: str, hands: bool) -> None:
+    stack, state = _standing_stack(robot, formulation, hands)
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        v = 0.05 * rng.standard_normal(robot.nv)
+        state.update(state.q, v)
+        sol = stack.solve(state)
+        assert sol.tau is not None
+        rnea = pin.rnea(robot.model, robot.model.createData(), state.q, state.v, sol.qdd)  # M q̈ + N
+        S_u = np.concatenate([np.zeros(6), sol.tau])
+        residual = rnea - S_u - _point_force_torques(robot, state, stack, sol.forces)
+        assert np.max(np.abs(residual)) < 1e-6
+        for f in sol.forces.values():
+            assert f.min() >= -1e-7
+        assert np.all(np.abs(sol.tau) <= robot.tau_max + 1e-6)
+        assert all(np.isfinite(sol.x))
+
+
+def test_torque_limits_bind(robot: RobotModel) -> None:
+    """With tight torque limits, |u| stays within them even when the tasks ask for more."""
+    stack, state = _standing_stack(robot, "reduced")
+    saved = robot.tau_max.copy()
+    try:
+        robot.tau_max[:] = np.maximum(saved * 0.0 + 60.0, 0)
+        sol = stack.solve(state)
+        assert sol.tau is not None
+        assert np.max(np.abs(sol.tau)) <= 60.0 + 1e-6
+    finally:
+        robot.tau_max[:] = saved
+
+
+def test_reduced_and_full_formulations_agree(robot: RobotModel) -> None:
+    reduced, state = _standing_stack(robot, "reduced")
+    full, _ = _standing_stack(robot, "full")
+    a, b = reduced.solve(state), full.solve(state)
+    np.testing.assert_allclose(a.qdd, b.qdd, atol=1e-4)
+    assert a.tau is not None and b.tau is not None
+    np.testing.assert_allclose(a.tau, b.tau, atol=2e-2)  # N·m; both solved to eps_abs = 1e-7
+
+
+def test_wrenches_balance_gravity_at_rest(robot: RobotModel) -> None:
+    """At rest with q̈ ≈ 0 tasks, the contact forces carry the robot's weight (Newton)."""
+    state = RobotState(robot)
+    stack = TaskStack(robot, mode="dynamic")
+    for name in ("RightSole", "LeftSole"):
+        stack.add_contact(Contact(name, robot.surface(name)))
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=1))
+    sol = stack.solve(state)
+    total = sum(sol.wrenches.values())
+    m_com_acc = robot.mass * (state.com_jacobian @ sol.qdd + state.com_drift)
+    np.testing.assert_allclose(total[:3], m_com_acc + np.array([0, 0, robot.mass * 9.81]), atol=1e-3)

@@ -1,0 +1,125 @@
+"""Acceptance 3: kinematic-mode integration respects joint/velocity limits and keeps bodies apart."""
+
+from __future__ import annotations
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from mcret.robots import RobotModel, RobotState
+from mcret.robots.module import CollisionPairSpec
+from mcret.robots.state import integrate
+from mcret.tasks import CollisionAvoidance, PositionTask, PostureTask, TaskStack, box
+
+DT = 0.005
+
+
+def _independent_distance(robot: RobotModel, state: RobotState, body: str, other: coal.CollisionGeometry,
+                          other_pose: pin.SE3) -> float:
+    """coal.distance on the hull, placed from the joint pose (not through CollisionAvoidance)."""
+    geom = robot.collision_model.geometryObjects[robot.collision_body(body)]
+    pose = state.data.oMi[geom.parentJoint] * geom.placement
+    req, res = coal.DistanceRequest(), coal.DistanceResult()
+    return coal.distance(geom.geometry, coal.Transform3s(pose.rotation, pose.translation), other,
+                         coal.Transform3s(other_pose.rotation, other_pose.translation), req, res)
+
+
+def test_joint_and_velocity_limits_hold_toward_unreachable_targets(robot: RobotModel) -> None:
+    state = RobotState(robot)
+    stack = TaskStack(robot, dt=DT, mode="kinematic")
+    beyond = np.where(np.arange(robot.na) % 2 == 0, robot.q_max[7:] + 0.7, robot.q_min[7:] - 0.7)
+    stack.add_task(PostureTask("posture", robot.nv, beyond, stiffness=400, weight=1))
+    hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=400, weight=10))
+    hand.set_target(np.array([2.0, -2.0, 3.0]))  # type: ignore[attr-defined]
+    q, v = state.q.copy(), state.v.copy()
+    saw_limit = saw_speed = False
+    for _ in range(int(3.0 / DT)):
+        state.update(q, v)
+        sol = stack.solve(state)
+        q, v = integrate(robot.model, q, v, sol.qdd, DT)
+        assert np.all(q[7:] >= robot.q_min[7:] - 1e-9) and np.all(q[7:] <= robot.q_max[7:] + 1e-9)
+        assert np.all(np.abs(v[6:]) <= robot.v_max[6:] + 1e-9)
+        saw_limit |= bool(np.any(np.isclose(q[7:], robot.q_max[7:], atol=1e-6)))
+        saw_speed |= bool(np.any(np.abs(v[6:]) > 0.9 * robot.v_max[6:]))
+    assert saw_limit and saw_speed  # the test really pushed against both limits
+
+
+def _drive_hand(robot: RobotModel, target: np.ndarray, pairs: list[CollisionPairSpec], environment: list,
+                check) -> float:
+    state = RobotState(robot)
+    stack = TaskStack(robot, dt=DT, mode="kinematic")
+    stack.set_fixed_base(True)
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=0.1))
+    hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=40, weight=100))
+    hand.set_target(target)  # type: ignore[attr-defined]
+    stack.set_collisions(CollisionAvoidance(robot, pairs, environment))
+    q, v = state.q.copy(), state.v.copy()
+    closest = np.inf
+    for _ in range(int(3.0 / DT)):
+        state.update(q, v)
+        closest = min(closest, check(state))
+        sol = stack.solve(state)
+        q, v = integrate(robot.model, q, v, sol.qdd, DT)
+    state.update(q, v)
+    return min(closest, check(state))
+
+
+def test_hand_driven_into_the_torso_stays_at_the_security_distance(robot: RobotModel) -> None:
+    pairs = [p for p in robot.module.self_collisions if p.body1 == "R_WRIST_Y_S"]
+    torso = robot.collision_model.geometryObjects[robot.collision_body("WAIST_R_S")]
+    ref = RobotState(robot)
+    target = (ref.data.oMi[torso.parentJoint] * torso.placement).translation + np.array([0.05, 0.0, 0.15])
+
+    def check(state: RobotState) -> float:
+        pose = state.data.oMi[torso.parentJoint] * torso.placement
+        return _independent_distance(robot, state, "R_WRIST_Y_S", torso.geometry, pose)
+
+    d_s = next(p.d_s for p in pairs if p.body2 == "WAIST_R_S")
+    closest = _drive_hand(robot, target, pairs, [], check)
+    assert closest >= d_s - 1e-3
+    assert closest < d_s + 0.01  # it was really pushed against the torso
+
+
+def test_hand_driven_into_a_table_stays_at_the_security_distance(robot: RobotModel) -> None:
+    # top at z = 0.65 m, 9 cm below the hand, which starts above the table (x in [0.12, 0.16] m)
+    table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.625))
+    pair = CollisionPairSpec(body1="R_WRIST_Y_S", body2="table", d_i=0.08, d_s=0.02, xi=0.5)
+    target = np.array([0.35, -0.30, 0.50])  # 15 cm into the table
+
+    def check(state: RobotState) -> float:
+        return _independent_distance(robot, state, "R_WRIST_Y_S", table.shape, table.placement)
+
+    closest = _drive_hand(robot, target, [pair], [table], check)
+    assert closest >= pair.d_s - 1e-3
+    assert closest < pair.d_s + 0.01
+
+
+def test_collision_distance_jacobian_matches_finite_differences(robot: RobotModel, random_state) -> None:
+    """Each row's Jd q̇ is the time derivative of the distance it stands for (hull pairs, box vertices)."""
+    rng = np.random.default_rng(3)
+    table = box("table", (0.6, 1.0, 0.05), (0.45, -0.2, 0.70), rpy=(0.1, -0.2, 0.3))
+    pairs = [CollisionPairSpec(body1="R_WRIST_Y_S", body2="WAIST_R_S", d_i=5.0, d_s=0.0),
+             CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S", d_i=5.0, d_s=0.0),
+             CollisionPairSpec(body1="L_WRIST_Y_S", body2="table", d_i=5.0, d_s=0.0)]
+    ca = CollisionAvoidance(robot, pairs, [table], box_points=1)
+    checked = 0
+
+    def distances(state: RobotState) -> np.ndarray:
+        ca.update(state)
+        return np.array([*ca.distances()[:2], ca._box_vertex_readings(state, 2)[0].distance])
+
+    for _ in range(6):
+        state = random_state(robot, rng)
+        d0 = distances(state)
+        if np.any(d0 < 0.01):
+            continue
+        Jd, _ = ca.rows(state, DT)
+        direction = rng.standard_normal(robot.nv)
+        eps = 1e-6
+        plus, minus = RobotState(robot), RobotState(robot)
+        plus.update(pin.integrate(robot.model, state.q, eps * direction), state.v)
+        minus.update(pin.integrate(robot.model, state.q, -eps * direction), state.v)
+        fd = (distances(plus) - distances(minus)) / (2 * eps)
+        np.testing.assert_allclose(Jd @ direction, fd, atol=1e-4, rtol=1e-3)
+        checked += 1
+    assert checked >= 3

@@ -1,0 +1,98 @@
+"""Every task's Jacobian and drift J̇q̇ against central finite differences on random JVRC-1 states."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from mcret.robots import RobotModel, RobotState
+from mcret.tasks import ContactNormalTask, CoMTask, OrientationTask, PositionTask, PostureTask, Task
+
+EPS = 1e-6
+
+
+def _moved(robot: RobotModel, state: RobotState, direction: np.ndarray, t: float) -> RobotState:
+    moved = RobotState(robot)
+    moved.update(pin.integrate(robot.model, state.q, t * direction), state.v)
+    return moved
+
+
+def _fd_derivative(robot: RobotModel, state: RobotState, direction: np.ndarray,
+                   value: Callable[[RobotState], np.ndarray], lie: bool = False) -> np.ndarray:
+    """d/dt value(q ⊕ t·direction) at t = 0 (for rotations: the world angular velocity)."""
+    plus = value(_moved(robot, state, direction, EPS))
+    minus = value(_moved(robot, state, direction, -EPS))
+    if lie:
+        return pin.log3(plus @ minus.T) / (2 * EPS)
+    return (plus - minus) / (2 * EPS)
+
+
+def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], np.ndarray], bool]]:
+    rh = robot.surface("RightPalm").frame_id
+    lf = robot.surface("LeftSole").frame_id
+    base = robot.base_frame_id
+    pos_world = PositionTask("rh_world", rh)
+    pos_base = PositionTask("rh_base", rh, relative_to=base)
+    pos_foot = PositionTask("lf_base", lf, relative_to=base)
+    ori = OrientationTask("rh_ori", rh)
+    normal = ContactNormalTask("rh_normal", rh, env_normal=[0.3, -0.2, 1.0])
+    com_xy = CoMTask("com_xy")
+    com_xyz = CoMTask("com_xyz", axes="xyz")
+    posture = PostureTask("posture", robot.nv, robot.half_sitting())
+    return [
+        (pos_world, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
+        (pos_base, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
+        (pos_foot, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
+        (ori, lambda t, s: s.frame_pose(t.frame_id).rotation, True),  # type: ignore[attr-defined]
+        (normal, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
+        (com_xy, lambda t, s: s.com[:2].copy(), False),
+        (com_xyz, lambda t, s: s.com.copy(), False),
+        (posture, lambda t, s: s.q[7:].copy(), False),
+    ]
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_jacobian_matches_finite_differences(robot: RobotModel, seed: int, random_state) -> None:
+    rng = np.random.default_rng(seed)
+    state = random_state(robot, rng)
+    for task, value, lie in _tasks(robot):
+        J = task.compute_jacobian(state)
+        assert J.shape == (task.dim, robot.nv)
+        for _ in range(6):
+            direction = rng.standard_normal(robot.nv)
+            fd = _fd_derivative(robot, state, direction, lambda s, t=task, f=value: f(t, s), lie)
+            np.testing.assert_allclose(J @ direction, fd, atol=1e-6, rtol=1e-5, err_msg=task.name)
+        np.testing.assert_allclose(task.compute_velocity(state), J @ state.v, atol=1e-9, err_msg=task.name)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_drift_matches_finite_differences(robot: RobotModel, seed: int, random_state) -> None:
+    """J̇q̇ = d/dt (J(q(t)) q̇) along q(t) = q ⊕ t q̇ (i.e. the task acceleration at q̈ = 0)."""
+    rng = np.random.default_rng(100 + seed)
+    state = random_state(robot, rng)
+    for task, _, _ in _tasks(robot):
+        fd = _fd_derivative(robot, state, state.v,
+                            lambda s, t=task, v=state.v: t.compute_jacobian(s) @ v)
+        np.testing.assert_allclose(task.compute_drift(state), fd, atol=2e-5, rtol=1e-4, err_msg=task.name)
+
+
+def test_errors_point_toward_the_target(robot: RobotModel, rng: np.random.Generator, random_state) -> None:
+    """A small step along J⁺e reduces every task's error (error sign and Jacobian agree)."""
+    state = random_state(robot, rng, speed=0.0)
+    for task, _, _ in _tasks(robot):
+        if isinstance(task, PositionTask):
+            task.set_target(task.value(state) + np.array([0.01, -0.02, 0.015]))
+        elif isinstance(task, OrientationTask):
+            task.set_target(pin.exp3(np.array([0.02, 0.01, -0.03])) @ state.frame_pose(task.frame_id).rotation)
+        elif isinstance(task, CoMTask):
+            task.set_target(state.com + 0.01)
+        elif isinstance(task, PostureTask):
+            task.set_target(state.q[7:] + 0.01)
+        e0 = task.compute_error(state)
+        step = np.linalg.pinv(task.compute_jacobian(state)) @ e0
+        after = RobotState(robot)
+        after.update(pin.integrate(robot.model, state.q, 0.5 * step), state.v)
+        assert np.linalg.norm(task.compute_error(after)) < 0.75 * np.linalg.norm(e0), task.name
