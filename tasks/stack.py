@@ -255,7 +255,7 @@ class TaskStack:
             for name, sl in layout.forces.items():
                 forces[name] = x[sl].copy()
                 wrenches[name] = self.contacts[name].wrench_matrix(state) @ forces[name]
-        self.last_forces = forces
+        self.last_forces = dict(forces)
         for c in list(self.contacts.values()):
             if c.releasing:
                 if c.release_ticks_left <= 0:
