@@ -10,6 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.robots.model import RobotModel
+from mcret.spatial import cross
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
 
@@ -34,6 +35,7 @@ class RobotState:
         self._cache: dict[tuple[str, int], np.ndarray] = {}
         self._com: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._M: np.ndarray | None = None
+        self._lower = np.tril_indices(robot.nv, -1)
         self.update(self.q, self.v)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -87,7 +89,7 @@ class RobotState:
             vel = self.data.v[jid]
             acc = self.data.a[jid]
             lin, ang = vel.linear, vel.angular
-            a_cls = acc.linear + np.cross(ang, lin)
+            a_cls = acc.linear + cross(ang, lin)
             self._cache[key] = np.concatenate([R @ lin, R @ ang, R @ a_cls, R @ acc.angular])
         m = self._cache[key]
         return m[0:3], m[3:6], m[6:9], m[9:12]
@@ -125,8 +127,9 @@ class RobotState:
     def mass_matrix(self) -> np.ndarray:
         """(nv, nv) joint-space inertia matrix M(q), symmetric."""
         if self._M is None:
-            M = self.data.M
-            self._M = np.triu(M) + np.triu(M, 1).T
+            M = self.data.M  # computeAllTerms fills the upper triangle
+            M[self._lower] = M.T[self._lower]
+            self._M = M
         return self._M
 
     @property

@@ -27,6 +27,7 @@ from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
+from mcret.spatial import cross, skew
 
 
 @dataclass(frozen=True)
@@ -105,26 +106,33 @@ class CollisionAvoidance:
         self.d_i = np.array([p.d_i for p in self.pairs])
         self.d_s = np.array([p.d_s for p in self.pairs])
         self.xi = np.array([p.xi for p in self.pairs])
-        self.readings: list[PairReading] = []
+        self._distances = np.zeros(len(self.pairs))
+        self._readings: dict[int, PairReading] = {}
 
     def __len__(self) -> int:
         return self.n_rows
 
     def update(self, state: RobotState) -> None:
-        """Compute every pair's distance and witness points at the state's configuration."""
+        """Compute every pair's distance at the state's configuration (witness points on demand)."""
         pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
         pin.computeDistances(self.geom, self.gdata)
-        self.readings = []
-        for res in self.gdata.distanceResults:
-            p1, p2 = res.getNearestPoint1().copy(), res.getNearestPoint2().copy()
+        self._distances = np.array([res.min_distance for res in self.gdata.distanceResults])
+        self._readings = {}
+
+    def reading(self, k: int) -> PairReading:
+        """Distance, witness points and normal of pair k at the last update."""
+        if k not in self._readings:
+            res = self.gdata.distanceResults[k]
             n = np.array(res.normal, dtype=float)
             norm = np.linalg.norm(n)
             n = n / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])
-            self.readings.append(PairReading(float(res.min_distance), p1, p2, n))
+            self._readings[k] = PairReading(float(res.min_distance), res.getNearestPoint1().copy(),
+                                            res.getNearestPoint2().copy(), n)
+        return self._readings[k]
 
     def distances(self) -> np.ndarray:
         """Current distance of every pair [m] (negative when penetrating)."""
-        return np.array([r.distance for r in self.readings])
+        return self._distances.copy()
 
     def _point(self, state: RobotState, jid: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (3, nv), velocity, drift) of a world point fixed on joint ``jid``'s body."""
@@ -134,10 +142,10 @@ class CollisionAvoidance:
         Jj = state.joint_jacobian(jid)
         o = state.data.oMi[jid].translation
         r = p - o
-        J = Jj[:3] - np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]]) @ Jj[3:]
+        J = Jj[:3] - skew(r) @ Jj[3:]
         v_o, w, a_o, alpha = state.joint_motion(jid)
-        vel = v_o + np.cross(w, r)
-        acc = a_o + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+        vel = v_o + cross(w, r)
+        acc = a_o + cross(alpha, r) + cross(w, cross(w, r))
         return J, vel, acc
 
     def _box_vertex_readings(self, state: RobotState, k: int) -> list[PairReading]:
@@ -178,13 +186,12 @@ class CollisionAvoidance:
         Jd = np.zeros((self.n_rows, state.model.nv))
         lower = np.full(self.n_rows, -np.inf)
         row = 0
-        for k, (reading, (j1, j2)) in enumerate(zip(self.readings, self._joints, strict=True)):
-            if k in self._box_pairs:
-                candidates = self._box_vertex_readings(state, k)
-                count = self.box_points
-            else:
-                candidates = [reading]
-                count = 1
+        for k, (j1, j2) in enumerate(self._joints):
+            count = self.box_points if k in self._box_pairs else 1
+            if self._distances[k] >= self.d_i[k]:
+                row += count
+                continue
+            candidates = self._box_vertex_readings(state, k) if k in self._box_pairs else [self.reading(k)]
             for r, cand in enumerate(candidates):
                 if cand.distance >= self.d_i[k]:
                     continue

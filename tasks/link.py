@@ -7,10 +7,7 @@ import pinocchio as pin
 
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
-
-
-def _skew(w: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -w[2], w[1]], [w[2], 0.0, -w[0]], [-w[1], w[0], 0.0]])
+from mcret.spatial import cross, skew
 
 
 class PositionTask(Task):
@@ -54,7 +51,7 @@ class PositionTask(Task):
         base = state.frame_pose(self.relative_to)
         Jb = state.frame_jacobian(self.relative_to)
         d = state.frame_pose(self.frame_id).translation - base.translation
-        return base.rotation.T @ (J - Jb[:3] + _skew(d) @ Jb[3:])
+        return base.rotation.T @ (J - Jb[:3] + skew(d) @ Jb[3:])
 
     def compute_velocity(self, state: RobotState) -> np.ndarray:
         vp = state.frame_velocity(self.frame_id)[:3]
@@ -73,8 +70,8 @@ class PositionTask(Task):
         w, alpha = vb[3:], ab[3:]
         d = state.frame_pose(self.frame_id).translation - base.translation
         dv = vp - vb[:3]
-        y = dv - np.cross(w, d)
-        return base.rotation.T @ (ap - ab[:3] - np.cross(alpha, d) - np.cross(w, dv) - np.cross(w, y))
+        y = dv - cross(w, d)
+        return base.rotation.T @ (ap - ab[:3] - cross(alpha, d) - cross(w, dv) - cross(w, y))
 
 
 class OrientationTask(Task):
@@ -136,10 +133,10 @@ class ContactNormalTask(Task):
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
         n = state.frame_pose(self.frame_id).rotation[:, 2]
-        return (np.cross(n, self.m) @ state.frame_jacobian(self.frame_id)[3:])[None, :]
+        return (cross(n, self.m) @ state.frame_jacobian(self.frame_id)[3:])[None, :]
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         n = state.frame_pose(self.frame_id).rotation[:, 2]
         w = state.frame_velocity(self.frame_id)[3:]
         alpha = state.frame_drift(self.frame_id)[3:]
-        return np.array([np.cross(n, self.m) @ alpha + np.cross(w, np.cross(w, n)) @ self.m])
+        return np.array([cross(n, self.m) @ alpha + cross(w, cross(w, n)) @ self.m])

@@ -79,7 +79,7 @@ class ProxsuiteSolver:
             self._qp, self._shape = qp, (n, n_eq, n_in)
         else:
             qp = self._qp
-            qp.update(problem.H, problem.g, A, b, C, lo, up, lb, ub, update_preconditioner=True)
+            qp.update(problem.H, problem.g, A, b, C, lo, up, lb, ub, update_preconditioner=False)
             qp.solve()
         info = qp.results.info
         self.iterations = int(info.iter)

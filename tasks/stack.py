@@ -70,8 +70,6 @@ class TaskStack:
         self.collisions: CollisionAvoidance | None = None
         self.last_forces: dict[str, np.ndarray] = {}
         self.last_problem: QPProblem | None = None
-        na = robot.na
-        self._S = np.vstack([np.zeros((6, na)), np.eye(na)])
 
     # ------------------------------------------------------------------------------ configuration
     def set_mode(self, mode: Mode) -> None:
@@ -136,27 +134,31 @@ class TaskStack:
         """Assemble the QP at ``state`` (the caller has run ``state.update``)."""
         robot, nv, na, dt = self.robot, self.robot.nv, self.robot.na, self.dt
         dynamic = self.mode == "dynamic"
+        full = dynamic and self.formulation == "full"
         contacts = list(self.contacts.values())
-        layout = VariableLayout(nv=nv)
-        if dynamic and self.formulation == "full":
-            layout.n_torque = na
+        layout = VariableLayout(nv=nv, n_torque=na if full else 0)
         offset = nv + layout.n_torque
         if dynamic:
             for c in contacts:
                 layout.forces[c.name] = slice(offset, offset + c.n_forces)
                 offset += c.n_forces
         n = offset
-        nf = n - nv - layout.n_torque
+        f0 = nv + layout.n_torque  # first force column
+        nf = n - f0
+        n_coll = len(self.collisions) if self.collisions is not None else 0
+        n_dyn = (nv if full else 6) if dynamic else 0
+        n_eq = n_dyn + 6 * len(contacts)
+        n_tau = na if dynamic and not full else 0
+        n_in = n_tau + n_coll
 
         H = np.zeros((n, n))
         g = np.zeros(n)
         Hqq, gq = self._task_cost(state, nv)
         H[:nv, :nv] = Hqq
         g[:nv] = gq
-        H[np.arange(nv), np.arange(nv)] += self.qdd_regularization
-        if nf:
-            idx = np.arange(nv + layout.n_torque, n)
-            H[idx, idx] += self.force_regularization
+        diag = np.einsum("ii->i", H)  # a writable view of the diagonal
+        diag[:nv] += self.qdd_regularization
+        diag[f0:] += self.force_regularization
 
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
@@ -165,63 +167,47 @@ class TaskStack:
         lb[6:nv], ub[6:nv] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:],
                                                        robot.q_max[7:], robot.v_max[6:], dt)
 
-        # non-sliding contacts (3), stabilised
-        eq_rows: list[np.ndarray] = []
-        eq_rhs: list[np.ndarray] = []
-        JtW = np.zeros((nv, nf))
-        for c in contacts:
+        A = np.zeros((n_eq, n))
+        b = np.empty(n_eq)
+        JtW = np.empty((nv, nf))
+        row = n_dyn
+        for c in contacts:  # non-sliding contacts (3), stabilised
             Jc = state.frame_jacobian(c.frame_id)
-            row = np.zeros((6, n))
-            row[:, :nv] = Jc
-            eq_rows.append(row)
-            eq_rhs.append(-state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id))
+            A[row:row + 6, :nv] = Jc
+            b[row:row + 6] = -state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id)
+            row += 6
             if dynamic:
                 sl = layout.forces[c.name]
-                cols = slice(sl.start - nv - layout.n_torque, sl.stop - nv - layout.n_torque)
-                JtW[:, cols] = Jc.T @ c.wrench_matrix(state)
+                np.matmul(Jc.T, c.wrench_matrix(state), out=JtW[:, sl.start - f0:sl.stop - f0])
                 lb[sl] = 0.0
                 ub[sl] = c.force_upper_bound()
 
-        in_rows: list[np.ndarray] = []
-        in_lo: list[np.ndarray] = []
-        in_up: list[np.ndarray] = []
+        C = np.zeros((n_in, n))
+        lo = np.empty(n_in)
+        up = np.empty(n_in)
         if dynamic:
             M, N = state.mass_matrix, state.nonlinear_effects
-            f_cols = slice(nv + layout.n_torque, n)
-            if self.formulation == "full":
-                dyn = np.zeros((nv, n))
-                dyn[:, :nv] = M
-                dyn[:, layout.torque] = -self._S
-                dyn[:, f_cols] = -JtW
-                eq_rows.insert(0, dyn)
-                eq_rhs.insert(0, -N)
+            if full:
+                A[:nv, :nv] = M
+                A[6:nv, layout.torque] = -np.eye(na)
+                A[:nv, f0:] = -JtW
+                b[:nv] = -N
                 lb[layout.torque], ub[layout.torque] = -robot.tau_max, robot.tau_max
             else:
-                dyn = np.zeros((6, n))
-                dyn[:, :nv] = M[:6]
-                dyn[:, f_cols] = -JtW[:6]
-                eq_rows.insert(0, dyn)
-                eq_rhs.insert(0, -N[:6])
-                tau_rows = np.zeros((na, n))
-                tau_rows[:, :nv] = M[6:]
-                tau_rows[:, f_cols] = -JtW[6:]
-                in_rows.append(tau_rows)
-                in_lo.append(-robot.tau_max - N[6:])
-                in_up.append(robot.tau_max - N[6:])
-        if self.collisions is not None and len(self.collisions):
+                A[:6, :nv] = M[:6]
+                A[:6, f0:] = -JtW[:6]
+                b[:6] = -N[:6]
+                C[:na, :nv] = M[6:]
+                C[:na, f0:] = -JtW[6:]
+                lo[:na] = -robot.tau_max - N[6:]
+                up[:na] = robot.tau_max - N[6:]
+        if n_coll:
+            assert self.collisions is not None
             self.collisions.update(state)
             Jd, lower = self.collisions.rows(state, dt)
-            rows = np.zeros((Jd.shape[0], n))
-            rows[:, :nv] = Jd
-            in_rows.append(rows)
-            in_lo.append(lower)
-            in_up.append(np.full(Jd.shape[0], np.inf))
-
-        A = np.vstack(eq_rows) if eq_rows else np.zeros((0, n))
-        b = np.concatenate(eq_rhs) if eq_rhs else np.zeros(0)
-        C = np.vstack(in_rows) if in_rows else np.zeros((0, n))
-        lo = np.concatenate(in_lo) if in_lo else np.zeros(0)
-        up = np.concatenate(in_up) if in_up else np.zeros(0)
+            C[n_tau:, :nv] = Jd
+            lo[n_tau:] = lower
+            up[n_tau:] = np.inf
         return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, JtW if dynamic else None)
 
     # ------------------------------------------------------------------------------------- solving

@@ -1,0 +1,189 @@
+"""Per-tick timing of the whole-body QP (update + build + solve) on JVRC-1, three standard problems.
+
+- ``kinematic``: QP (12), hands + feet position tasks, foot contact-orientation tasks, posture, the
+  robot module's self-collision pairs, hands moving on circles.
+- ``dynamic_2_contacts``: QP (13), both feet in contact, CoM, posture, hands tracking circles, the
+  self-collision pairs.
+- ``dynamic_4_contacts``: QP (13), feet + both palms on a table, CoM, posture, the self-collision pairs.
+
+The state is integrated from the QP's own q̈ (no simulator), so each problem is a realistic sequence of
+warm-started solves.
+"""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mcret.robots import RobotModel, RobotState, load_robot
+from mcret.robots.state import integrate
+from mcret.tasks import (
+    CoMTask,
+    CollisionAvoidance,
+    Contact,
+    ContactNormalTask,
+    PositionTask,
+    PostureTask,
+    TaskStack,
+)
+from mcret.tasks.support import polygon_centroid, support_polygon
+
+DT = 0.005
+HANDS = {"right_hand": "RightPalm", "left_hand": "LeftPalm"}
+FEET = {"right_foot": "RightSole", "left_foot": "LeftSole"}
+
+
+@dataclass
+class Timings:
+    """Per-tick durations [s] of each part of the tick."""
+
+    update: list[float] = field(default_factory=list)
+    build: list[float] = field(default_factory=list)
+    solve: list[float] = field(default_factory=list)
+
+    def summary(self) -> dict[str, object]:
+        """Median / p99 / max in milliseconds of the whole tick and of each part."""
+        total = np.array(self.update) + np.array(self.build) + np.array(self.solve)
+
+        def stats(a: np.ndarray) -> dict[str, float]:
+            return {"median_ms": round(float(np.median(a)) * 1e3, 4),
+                    "p99_ms": round(float(np.percentile(a, 99)) * 1e3, 4),
+                    "max_ms": round(float(a.max()) * 1e3, 4)}
+
+        out: dict[str, object] = {"ticks": int(total.size), **stats(total)}
+        out["parts"] = {k: stats(np.array(getattr(self, k))) for k in ("update", "build", "solve")}
+        return out
+
+
+def _run(robot: RobotModel, stack: TaskStack, state: RobotState, moving: dict[str, PositionTask],
+         ticks: int, warmup: int) -> Timings:
+    timings = Timings()
+    q, v = state.q.copy(), state.v.copy()
+    centres = {name: task.target.copy() for name, task in moving.items()}
+    for k in range(warmup + ticks):
+        t = k * DT
+        for name, task in moving.items():
+            phase = 2 * np.pi * 0.5 * t
+            offset = 0.05 * np.array([np.cos(phase) - 1.0, np.sin(phase), 0.5 * np.sin(2 * phase)])
+            task.set_target(centres[name] + offset)
+        t0 = time.perf_counter()
+        state.update(q, v)
+        t1 = time.perf_counter()
+        sol = stack.solve(state)
+        if k >= warmup:
+            timings.update.append(t1 - t0)
+            timings.build.append(sol.build_time)
+            timings.solve.append(sol.solve_time)
+        q, v = integrate(robot.model, q, v, sol.qdd, DT)
+    return timings
+
+
+def _link_tasks(robot: RobotModel, stack: TaskStack, state: RobotState, links: dict[str, str],
+                stiffness: float, weight: float) -> dict[str, PositionTask]:
+    out = {}
+    for name, surface in links.items():
+        task = PositionTask(name, robot.surface(surface).frame_id, stiffness=stiffness, weight=weight)
+        task.set_target(task.value(state))
+        out[name] = task
+        stack.add_task(task)
+    return out
+
+
+def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
+    """QP (12) with hands + feet + posture and the self-collision damper."""
+    state = RobotState(robot)
+    stack = TaskStack(robot, dt=DT, mode="kinematic")
+    stack.set_collisions(CollisionAvoidance(robot, robot.module.self_collisions))
+    hands = _link_tasks(robot, stack, state, HANDS, 5.0, 100.0)
+    _link_tasks(robot, stack, state, FEET, 5.0, 100.0)
+    for surface in FEET.values():
+        stack.add_task(ContactNormalTask(f"{surface}_normal", robot.surface(surface).frame_id, [0, 0, 1],
+                                         stiffness=5.0, weight=100.0))
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=5.0, weight=1.0))
+    return _run(robot, stack, state, hands, ticks, warmup)
+
+
+def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str]) -> TaskStack:
+    stack = TaskStack(robot, dt=DT, mode="dynamic")
+    stack.set_collisions(CollisionAvoidance(robot, robot.module.self_collisions))
+    for surface in contacts:
+        stack.add_contact(Contact(surface, robot.surface(surface)))
+    corners = np.vstack([c.world_corners(state) for c in stack.contacts.values()])
+    com = CoMTask("com", stiffness=10.0, weight=1000.0)
+    com.set_target(polygon_centroid(support_polygon(corners)))
+    stack.add_task(com)
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1.0, weight=1.0))
+    return stack
+
+
+def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
+    """QP (13) on both feet, hands tracking circles."""
+    state = RobotState(robot)
+    stack = _dynamic_stack(robot, state, list(FEET.values()))
+    hands = _link_tasks(robot, stack, state, HANDS, 40.0, 1000.0)
+    return _run(robot, stack, state, hands, ticks, warmup)
+
+
+def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> RobotState:
+    """Half-sitting with both palms put flat on a table top by the kinematic QP (fixed base)."""
+    state = RobotState(robot)
+    stack = TaskStack(robot, dt=DT, mode="kinematic")
+    stack.set_fixed_base(True)
+    for surface, y in (("RightPalm", -0.25), ("LeftPalm", 0.25)):
+        fid = robot.surface(surface).frame_id
+        pos = PositionTask(surface, fid, stiffness=20.0, weight=100.0)
+        pos.set_target(np.array([0.30, y, table_height]))
+        stack.add_task(pos)
+        stack.add_task(ContactNormalTask(f"{surface}_normal", fid, [0, 0, 1], stiffness=20.0, weight=100.0))
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=5.0, weight=1.0))
+    q, v = state.q.copy(), state.v.copy()
+    for _ in range(int(3.0 / DT)):
+        state.update(q, v)
+        q, v = integrate(robot.model, q, v, stack.solve(state).qdd, DT)
+    state.update(q, 0.0 * v)
+    return state
+
+
+def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
+    """QP (13) on both feet and both palms on a table."""
+    state = hands_on_table_state(robot)
+    stack = _dynamic_stack(robot, state, [*FEET.values(), *HANDS.values()])
+    com = stack.tasks["com"]
+    assert isinstance(com, CoMTask)
+    centre = com.target.copy()
+    timings = Timings()
+    q, v = state.q.copy(), state.v.copy()
+    for k in range(warmup + ticks):
+        com.set_target(centre + 0.02 * np.array([np.sin(2 * np.pi * 0.5 * k * DT), 0.0]))
+        t0 = time.perf_counter()
+        state.update(q, v)
+        t1 = time.perf_counter()
+        sol = stack.solve(state)
+        if k >= warmup:
+            timings.update.append(t1 - t0)
+            timings.build.append(sol.build_time)
+            timings.solve.append(sol.solve_time)
+        q, v = integrate(robot.model, q, v, sol.qdd, DT)
+    return timings
+
+
+PROBLEMS = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
+            "dynamic_4_contacts": dynamic_4_contacts}
+
+
+def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
+        only: list[str] | None = None) -> dict[str, object]:
+    """Run the benchmark problems and return their timing summaries (milliseconds)."""
+    robot = load_robot(robot_name)
+    results: dict[str, object] = {
+        "robot": robot.name, "nv": robot.nv, "dt": DT, "python": platform.python_version(),
+        "machine": platform.machine(), "self_collision_pairs": len(robot.module.self_collisions),
+    }
+    for name, fn in PROBLEMS.items():
+        if only and name not in only:
+            continue
+        results[name] = fn(robot, ticks, warmup).summary()
+    return results

@@ -1,0 +1,18 @@
+"""Small 3-vector helpers: numpy's generic ``cross`` costs ~40 µs a call, these ~1 µs."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for two 3-vectors."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """The matrix [w]× with [w]× b = w × b."""
+    w0, w1, w2 = float(w[0]), float(w[1]), float(w[2])
+    return np.array([[0.0, -w2, w1], [w2, 0.0, -w0], [-w1, w0, 0.0]])
