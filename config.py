@@ -12,9 +12,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from pydantic import BaseModel, ValidationError
-
 from mcret.errors import InputError, closest_names
+from pydantic import BaseModel, ValidationError
 
 M = TypeVar("M", bound=BaseModel)
 Loc = tuple[str | int, ...]
@@ -83,7 +82,7 @@ class _Builder:
             return out
         if isinstance(node, yaml.SequenceNode):
             return [self.build(child, (*loc, i)) for i, child in enumerate(node.value)]
-        return self._scalar.construct_object(node, deep=True)  # type: ignore[no-untyped-call]
+        return self._scalar.construct_object(node, deep=True)
 
 
 def load_document(path: str | Path) -> Document:

@@ -17,12 +17,11 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-
 from mcret.robots import RobotModel, RobotState, load_robot
 from mcret.robots.state import integrate
 from mcret.tasks import (
-    CoMTask,
     CollisionAvoidance,
+    CoMTask,
     Contact,
     ContactNormalTask,
     PositionTask,

@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.module import RobotModule, SurfaceSpec
 

@@ -6,9 +6,8 @@ import importlib
 from pathlib import Path
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
-
 from mcret.errors import InputError
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 Vec3 = tuple[float, float, float]
 
@@ -148,4 +147,4 @@ class RobotModule(Strict):
     collision_bodies: list[str] = Field(default_factory=list)
     self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
     torque_limits: TorqueLimits | None = None
-    pybullet: PybulletFix = PybulletFix()
+    pybullet: PybulletFix = PybulletFix(missing_inertial_mass=1e-6)

@@ -22,7 +22,6 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
-
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
@@ -103,10 +102,12 @@ class CollisionAvoidance:
         self.gdata = pin.GeometryData(self.geom)
         for req in self.gdata.distanceRequests:
             req.enable_signed_distance = True
+            req.gjk_initial_guess = coal.GJKInitialGuess.CachedGuess  # warm start from the last tick
         self.d_i = np.array([p.d_i for p in self.pairs])
         self.d_s = np.array([p.d_s for p in self.pairs])
         self.xi = np.array([p.xi for p in self.pairs])
         self._distances = np.zeros(len(self.pairs))
+        self._results: list = []
         self._readings: dict[int, PairReading] = {}
 
     def __len__(self) -> int:
@@ -116,13 +117,14 @@ class CollisionAvoidance:
         """Compute every pair's distance at the state's configuration (witness points on demand)."""
         pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
         pin.computeDistances(self.geom, self.gdata)
-        self._distances = np.array([res.min_distance for res in self.gdata.distanceResults])
+        self._results = self.gdata.distanceResults  # one conversion of the result vector per tick
+        self._distances = np.array([res.min_distance for res in self._results])
         self._readings = {}
 
     def reading(self, k: int) -> PairReading:
         """Distance, witness points and normal of pair k at the last update."""
         if k not in self._readings:
-            res = self.gdata.distanceResults[k]
+            res = self._results[k]
             n = np.array(res.normal, dtype=float)
             norm = np.linalg.norm(n)
             n = n / norm if norm > 1e-12 else np.array([0.0, 0.0, 1.0])

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pinocchio as pin
-
 from mcret.robots.state import RobotState
-from mcret.tasks.base import Task
 from mcret.spatial import cross, skew
+from mcret.tasks.base import Task
 
 
 class PositionTask(Task):
@@ -21,8 +22,8 @@ class PositionTask(Task):
         relative_to: None for world coordinates, or the id of the base frame.
     """
 
-    def __init__(self, name: str, frame_id: int, *, relative_to: int | None = None, **kw: object) -> None:
-        super().__init__(name, 3, **kw)  # type: ignore[arg-type]
+    def __init__(self, name: str, frame_id: int, *, relative_to: int | None = None, **kw: Any) -> None:
+        super().__init__(name, 3, **kw)
         self.frame_id = frame_id
         self.relative_to = relative_to
         self.target = np.zeros(3)
@@ -77,8 +78,8 @@ class PositionTask(Task):
 class OrientationTask(Task):
     """Orientation of a frame in the world; error e = log₃(R_ref R_ᵀ) [rad], velocities are ω."""
 
-    def __init__(self, name: str, frame_id: int, **kw: object) -> None:
-        super().__init__(name, 3, **kw)  # type: ignore[arg-type]
+    def __init__(self, name: str, frame_id: int, **kw: Any) -> None:
+        super().__init__(name, 3, **kw)
         self.frame_id = frame_id
         self.target = np.eye(3)
 
@@ -113,8 +114,8 @@ class ContactNormalTask(Task):
         env_normal: outward normal of the environment surface (world).
     """
 
-    def __init__(self, name: str, frame_id: int, env_normal: np.ndarray | list[float], **kw: object) -> None:
-        super().__init__(name, 1, **kw)  # type: ignore[arg-type]
+    def __init__(self, name: str, frame_id: int, env_normal: np.ndarray | list[float], **kw: Any) -> None:
+        super().__init__(name, 1, **kw)
         self.frame_id = frame_id
         self.set_normal(env_normal)
         self.target = np.ones(1)

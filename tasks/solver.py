@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
-import numpy as np
+from typing import Any
 
+import numpy as np
 from mcret.errors import RunFailed
 from mcret.tasks.problem import QPProblem
 
@@ -46,7 +47,7 @@ class ProxsuiteSolver:
         self._proxsuite = proxsuite
         self.eps_abs = eps_abs
         self.max_iter = max_iter
-        self._qp: object | None = None
+        self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
         self.iterations = 0
 

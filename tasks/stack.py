@@ -20,10 +20,9 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Literal
+from typing import Literal, TypeVar
 
 import numpy as np
-
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
@@ -34,6 +33,7 @@ from mcret.tasks.problem import QPProblem, Solution, VariableLayout
 from mcret.tasks.solver import ProxsuiteSolver, QpsolversSolver, make_solver
 
 Mode = Literal["kinematic", "dynamic"]
+T = TypeVar("T", bound=Task)
 
 
 class TaskStack:
@@ -82,7 +82,7 @@ class TaskStack:
         """Hold the floating base still (the robot hangs on its lifter): q̈_base = −q̇_base/Δt."""
         self.fixed_base = fixed
 
-    def add_task(self, task: Task) -> Task:
+    def add_task(self, task: T) -> T:
         """Add a task (its name must be new)."""
         if task.name in self.tasks:
             raise ValueError(f"the stack already has a task named {task.name!r}")
@@ -115,7 +115,8 @@ class TaskStack:
             del self.contacts[name]
             self.last_forces.pop(name, None)
             return
-        self.contacts[name].start_release(int(math.ceil(handoff / self.dt)), self.last_forces.get(name))
+        ticks = math.ceil(handoff / self.dt - 1e-9)  # 0.05 s at 5 ms is 10 ticks, not 11
+        self.contacts[name].start_release(ticks, self.last_forces.get(name))
 
     def set_collisions(self, collisions: CollisionAvoidance | None) -> None:
         """Set the collision pairs kept apart by constraint (8)."""

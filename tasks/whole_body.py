@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
-
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
 
@@ -13,9 +12,9 @@ from mcret.tasks.base import Task
 class CoMTask(Task):
     """Centre of mass [m]: its ground projection (``axes="xy"``, the paper's c) or the full 3D point."""
 
-    def __init__(self, name: str, *, axes: Literal["xy", "xyz"] = "xy", **kw: object) -> None:
+    def __init__(self, name: str, *, axes: Literal["xy", "xyz"] = "xy", **kw: Any) -> None:
         self.rows = [0, 1] if axes == "xy" else [0, 1, 2]
-        super().__init__(name, len(self.rows), **kw)  # type: ignore[arg-type]
+        super().__init__(name, len(self.rows), **kw)
         self.target = np.zeros(len(self.rows))
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
@@ -40,8 +39,8 @@ class CoMTask(Task):
 class PostureTask(Task):
     """Actuated-joint posture [rad] (the paper's low-weight q → q⁰ task, default half-sitting)."""
 
-    def __init__(self, name: str, nv: int, target: np.ndarray, **kw: object) -> None:
-        super().__init__(name, nv - 6, **kw)  # type: ignore[arg-type]
+    def __init__(self, name: str, nv: int, target: np.ndarray, **kw: Any) -> None:
+        super().__init__(name, nv - 6, **kw)
         self._J = np.hstack([np.zeros((nv - 6, 6)), np.eye(nv - 6)])
         self.target = np.asarray(target, dtype=float)[-(nv - 6):].copy()
 

@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from mcret.robots import RobotModel, RobotState, load_robot
 
 

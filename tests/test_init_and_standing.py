@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.state import integrate
 from mcret.tasks import CoMTask, Contact, ContactNormalTask, PositionTask, PostureTask, TaskStack
@@ -82,7 +81,7 @@ def test_standing_on_both_feet_converges_to_the_support_hull_centre(robot: Robot
 
 
 def test_contact_hand_off_ramps_the_force_to_zero_then_leaves_the_set(robot: RobotModel) -> None:
-    stack, state, com = _feet_stack(robot)
+    stack, state, _ = _feet_stack(robot)
     hand = Contact("RightPalm", robot.surface("RightPalm"))
     stack.add_contact(hand)
     first = stack.solve(state)

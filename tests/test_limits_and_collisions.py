@@ -5,7 +5,6 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
-
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import integrate
@@ -30,7 +29,7 @@ def test_joint_and_velocity_limits_hold_toward_unreachable_targets(robot: RobotM
     beyond = np.where(np.arange(robot.na) % 2 == 0, robot.q_max[7:] + 0.7, robot.q_min[7:] - 0.7)
     stack.add_task(PostureTask("posture", robot.nv, beyond, stiffness=400, weight=1))
     hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=400, weight=10))
-    hand.set_target(np.array([2.0, -2.0, 3.0]))  # type: ignore[attr-defined]
+    hand.set_target(np.array([2.0, -2.0, 3.0]))
     q, v = state.q.copy(), state.v.copy()
     saw_limit = saw_speed = False
     for _ in range(int(3.0 / DT)):
@@ -51,7 +50,7 @@ def _drive_hand(robot: RobotModel, target: np.ndarray, pairs: list[CollisionPair
     stack.set_fixed_base(True)
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=0.1))
     hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=40, weight=100))
-    hand.set_target(target)  # type: ignore[attr-defined]
+    hand.set_target(target)
     stack.set_collisions(CollisionAvoidance(robot, pairs, environment))
     q, v = state.q.copy(), state.v.copy()
     closest = np.inf

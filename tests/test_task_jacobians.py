@@ -7,9 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from mcret.robots import RobotModel, RobotState
-from mcret.tasks import ContactNormalTask, CoMTask, OrientationTask, PositionTask, PostureTask, Task
+from mcret.tasks import CoMTask, ContactNormalTask, OrientationTask, PositionTask, PostureTask, Task
 
 EPS = 1e-6
 
@@ -43,11 +42,11 @@ def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], n
     com_xyz = CoMTask("com_xyz", axes="xyz")
     posture = PostureTask("posture", robot.nv, robot.half_sitting())
     return [
-        (pos_world, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
-        (pos_base, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
-        (pos_foot, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
-        (ori, lambda t, s: s.frame_pose(t.frame_id).rotation, True),  # type: ignore[attr-defined]
-        (normal, lambda t, s: t.value(s), False),  # type: ignore[attr-defined]
+        (pos_world, lambda t, s: t.value(s), False),
+        (pos_base, lambda t, s: t.value(s), False),
+        (pos_foot, lambda t, s: t.value(s), False),
+        (ori, lambda t, s: s.frame_pose(t.frame_id).rotation, True),
+        (normal, lambda t, s: t.value(s), False),
         (com_xy, lambda t, s: s.com[:2].copy(), False),
         (com_xyz, lambda t, s: s.com.copy(), False),
         (posture, lambda t, s: s.q[7:].copy(), False),
