@@ -31,7 +31,7 @@ from mcret.tasks import (
 from mcret.tasks.support import polygon_centroid, support_polygon
 
 DT = 0.005
-HANDS = {"right_hand": "RightPalm", "left_hand": "LeftPalm"}
+HANDS = {"right_hand": "RightHand", "left_hand": "LeftHand"}
 FEET = {"right_foot": "RightSole", "left_foot": "LeftSole"}
 
 
@@ -131,7 +131,7 @@ def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> Robot
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     stack.set_fixed_base(True)
-    for surface, y in (("RightPalm", -0.25), ("LeftPalm", 0.25)):
+    for surface, y in (("RightHand", -0.25), ("LeftHand", 0.25)):
         fid = robot.surface(surface).frame_id
         pos = PositionTask(surface, fid, stiffness=20.0, weight=100.0)
         pos.set_target(np.array([0.30, y, table_height]))

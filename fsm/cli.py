@@ -36,6 +36,55 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _run(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mcret.fsm.loader import load_scenario
+    from mcret.fsm.runner import RunOptions, run_scenario
+
+    loaded = load_scenario(args.scenario)
+    options = RunOptions(backend=args.backend, gui=args.gui, out=Path(args.out) if args.out else None,
+                         realtime=args.realtime, duration=args.duration, progress=not args.quiet)
+    result = run_scenario(loaded, options)
+    s = result.summary
+    print(f"{s['scenario']}: {s['result']}" + (f" — {s['reason']}" if s.get("reason") else ""))
+    print(f"  events executed {len(s['events_executed'])}/{s['events_expected']}, states {' → '.join(s['states_visited'])}")
+    tick = s["timings"].get("tick", {})
+    if tick:
+        print(f"  control time {s['control_time_s']:.2f} s in {s['wall_time_s']:.2f} s wall: real-time factor "
+              f"{s['real_time_factor']:.2f}x; tick median {tick['median_ms']:.2f} ms, p99 {tick['p99_ms']:.2f} ms")
+    print(f"  run folder: {result.folder}")
+    return result.exit_code
+
+
+def _validate(args: argparse.Namespace) -> int:
+    from mcret.fsm.loader import load_scenario
+
+    for path in args.scenarios:
+        load_scenario(path)
+        print(f"{path}: ok")
+    return EXIT_OK
+
+
+def _schema(args: argparse.Namespace) -> int:
+    from mcret.fsm.scenario import Scenario
+
+    print(json.dumps(Scenario.model_json_schema(), indent=2))
+    return EXIT_OK
+
+
+def _graph(args: argparse.Namespace) -> int:
+    from mcret.fsm.loader import load_scenario
+    from mcret.fsm.machine import mermaid
+
+    loaded = load_scenario(args.scenario)
+    print(mermaid())
+    events = loaded.scenario.events
+    if events:
+        print("%% contact events: " + ", ".join(f"{e.type} {e.link}@{e.surface} t={e.t}" for e in events))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``mcret`` sub-command."""
     parser = argparse.ArgumentParser(prog="mcret", description=__doc__)
@@ -46,13 +95,37 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--warmup", type=int, default=100, help="untimed ticks first (default 100)")
     bench.add_argument("--only", default="", help="comma-separated problems to run")
     bench.set_defaults(func=_bench)
+
+    run = sub.add_parser("run", help="run a scenario")
+    run.add_argument("scenario", help="scenario YAML file")
+    run.add_argument("--backend", help="backend name (overrides the scenario's)")
+    run.add_argument("--gui", action="store_true", help="open the simulator's GUI")
+    run.add_argument("--out", help="run folder (default: runs/<scenario>-<time>)")
+    run.add_argument("--realtime", action="store_true", help="pace the loop in real time")
+    run.add_argument("--duration", type=float, help="stop after this much tracking time [s]")
+    run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.set_defaults(func=_run)
+
+    validate = sub.add_parser("validate", help="check scenario files; print every problem with line:column")
+    validate.add_argument("scenarios", nargs="+")
+    validate.set_defaults(func=_validate)
+
+    schema = sub.add_parser("schema", help="print the scenario JSON Schema (for yaml-language-server)")
+    schema.set_defaults(func=_schema)
+
+    graph = sub.add_parser("graph", help="print a scenario's compiled state machine as a Mermaid diagram")
+    graph.add_argument("scenario")
+    graph.set_defaults(func=_graph)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``mcret`` console script."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse: 2 on bad arguments, 0 for --help
+        return int(exc.code or 0)
     try:
         code: int = args.func(args)
     except McretError as exc:

@@ -52,21 +52,22 @@ surfaces:
               size: [0.1988, 0.084]}
   LeftSole: {frame: L_ANKLE_P_S, center: [0.038, 0.0, -0.1077], normal: [0, 0, -1], tangent: [1, 0, 0],
              size: [0.1988, 0.084]}
-  # JVRC-1's hand mesh has one flat face, 70 x 42 mm, flush with the straight fingers: the face opposite
-  # the thumb (y = -0.015 on the right hand, +0.015 on the left; z in [-0.084, -0.042]). The side the
-  # fingers flex toward carries the thumb base and is not flat, so the hand contact surface ("palm") is
-  # that flat face: the robot rests the flat of its hand on a support.
-  RightPalm: {frame: R_WRIST_Y_S, center: [0.0, -0.015, -0.063], normal: [0, -1, 0], tangent: [0, 0, -1],
-              size: [0.042, 0.07]}
-  LeftPalm: {frame: L_WRIST_Y_S, center: [0.0, 0.015, -0.063], normal: [0, 1, 0], tangent: [0, 0, -1],
-             size: [0.042, 0.07]}
+  # Hands: JVRC-1's wrist-roll housing (link *_ELBOW_Y_S) is a drum of radius 30 mm around the wrist
+  # centre, while the hand's back (y = -0.015) and palm side lie 12-15 mm from that centre: with either
+  # face on a table, the drum goes through the table. The flat face beyond the drum is the hand's
+  # little-finger side (x = -0.035 on both hands, 30 x 60 mm, flush with the straight fingers): the
+  # robot rests its hands on their edge, and that face is the hand contact surface.
+  RightHand: {frame: R_WRIST_Y_S, center: [-0.035, 0.0, -0.063], normal: [-1, 0, 0], tangent: [0, 0, -1],
+              size: [0.06, 0.03]}
+  LeftHand: {frame: L_WRIST_Y_S, center: [-0.035, 0.0, -0.063], normal: [-1, 0, 0], tangent: [0, 0, -1],
+             size: [0.06, 0.03]}
 
 # Links that a scenario may use as links of interest, each with its contact surface.
 links_of_interest:
   right_foot: {frame: R_ANKLE_P_S, surface: RightSole}
   left_foot: {frame: L_ANKLE_P_S, surface: LeftSole}
-  right_hand: {frame: R_WRIST_Y_S, surface: RightPalm}
-  left_hand: {frame: L_WRIST_Y_S, surface: LeftPalm}
+  right_hand: {frame: R_WRIST_Y_S, surface: RightHand}
+  left_hand: {frame: L_WRIST_Y_S, surface: LeftHand}
 
 # Links whose collision meshes get a convex hull for distance queries.
 collision_bodies: [PELVIS_S, WAIST_R_S, NECK_P_S, R_SHOULDER_Y_S, L_SHOULDER_Y_S, R_ELBOW_P_S, L_ELBOW_P_S,

@@ -103,6 +103,7 @@ class CollisionAvoidance:
         for req in self.gdata.distanceRequests:
             req.enable_signed_distance = True
             req.gjk_initial_guess = coal.GJKInitialGuess.CachedGuess  # warm start from the last tick
+        self.enabled = np.ones(len(self.pairs), dtype=bool)
         self.d_i = np.array([p.d_i for p in self.pairs])
         self.d_s = np.array([p.d_s for p in self.pairs])
         self.xi = np.array([p.xi for p in self.pairs])
@@ -135,6 +136,19 @@ class CollisionAvoidance:
     def distances(self) -> np.ndarray:
         """Current distance of every pair [m] (negative when penetrating)."""
         return self._distances.copy()
+
+    def set_enabled(self, body1: str, body2: str, enabled: bool) -> int:
+        """Switch the pairs between two bodies on or off (e.g. a hand and the table it is put on).
+
+        Returns:
+            how many pairs matched.
+        """
+        hits = 0
+        for k, spec in enumerate(self.pairs):
+            if {spec.body1, spec.body2} == {body1, body2}:
+                self.enabled[k] = enabled
+                hits += 1
+        return hits
 
     def _point(self, state: RobotState, jid: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(J (3, nv), velocity, drift) of a world point fixed on joint ``jid``'s body."""
@@ -190,7 +204,7 @@ class CollisionAvoidance:
         row = 0
         for k, (j1, j2) in enumerate(self._joints):
             count = self.box_points if k in self._box_pairs else 1
-            if self._distances[k] >= self.d_i[k]:
+            if not self.enabled[k] or self._distances[k] >= self.d_i[k]:
                 row += count
                 continue
             candidates = self._box_vertex_readings(state, k) if k in self._box_pairs else [self.reading(k)]

@@ -12,14 +12,14 @@ from mcret.tasks import CoMTask, Contact, PositionTask, PostureTask, TaskStack, 
 def _standing_stack(robot: RobotModel, formulation: str, hands: bool = False) -> tuple[TaskStack, RobotState]:
     state = RobotState(robot)
     stack = TaskStack(robot, mode="dynamic", formulation=formulation)  # type: ignore[arg-type]
-    names = ["RightSole", "LeftSole", *(["RightPalm", "LeftPalm"] if hands else [])]
+    names = ["RightSole", "LeftSole", *(["RightHand", "LeftHand"] if hands else [])]
     for name in names:
         stack.add_contact(Contact(name, robot.surface(name)))
     com = stack.add_task(CoMTask("com", stiffness=10, weight=1000))
     com.set_target(state.com + np.array([0.03, -0.02, 0.0]))
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=1))
-    rh = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=40, weight=100))
-    rh.set_target(state.frame_pose(robot.surface("RightPalm").frame_id).translation + np.array([0.1, 0, 0.1]))
+    rh = stack.add_task(PositionTask("rh", robot.surface("RightHand").frame_id, stiffness=40, weight=100))
+    rh.set_target(state.frame_pose(robot.surface("RightHand").frame_id).translation + np.array([0.1, 0, 0.1]))
     return stack, state
 
 

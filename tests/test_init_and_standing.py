@@ -10,7 +10,7 @@ from mcret.tasks import CoMTask, Contact, ContactNormalTask, PositionTask, Postu
 from mcret.tasks.support import polygon_centroid, support_polygon
 
 DT = 0.005
-LINKS = {"right_foot": "RightSole", "left_foot": "LeftSole", "right_hand": "RightPalm", "left_hand": "LeftPalm"}
+LINKS = {"right_foot": "RightSole", "left_foot": "LeftSole", "right_hand": "RightHand", "left_hand": "LeftHand"}
 
 
 def test_kinematic_initialisation_from_zero_posture_reaches_half_sitting(robot: RobotModel) -> None:
@@ -82,19 +82,19 @@ def test_standing_on_both_feet_converges_to_the_support_hull_centre(robot: Robot
 
 def test_contact_hand_off_ramps_the_force_to_zero_then_leaves_the_set(robot: RobotModel) -> None:
     stack, state, _ = _feet_stack(robot)
-    hand = Contact("RightPalm", robot.surface("RightPalm"))
+    hand = Contact("RightHand", robot.surface("RightHand"))
     stack.add_contact(hand)
     first = stack.solve(state)
     n_before = first.x.size
-    stack.remove_contact("RightPalm", handoff=0.05)
+    stack.remove_contact("RightHand", handoff=0.05)
     bounds, totals = [], []
-    while "RightPalm" in stack.contacts:
+    while "RightHand" in stack.contacts:
         bounds.append(hand.force_upper_bound())
         sol = stack.solve(state)
-        if "RightPalm" in sol.forces:
-            totals.append(float(sol.forces["RightPalm"].max()))
+        if "RightHand" in sol.forces:
+            totals.append(float(sol.forces["RightHand"].max()))
 
-            assert sol.forces["RightPalm"].max() <= bounds[-1] + 1e-6
+            assert sol.forces["RightHand"].max() <= bounds[-1] + 1e-6
     assert len(bounds) == 11  # 0.05 s / 5 ms ticks, down to a zero bound
     assert bounds[-1] == 0.0 and np.all(np.diff(bounds) < 0)
     assert totals[-1] < 1e-6

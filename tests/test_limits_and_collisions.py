@@ -28,7 +28,7 @@ def test_joint_and_velocity_limits_hold_toward_unreachable_targets(robot: RobotM
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     beyond = np.where(np.arange(robot.na) % 2 == 0, robot.q_max[7:] + 0.7, robot.q_min[7:] - 0.7)
     stack.add_task(PostureTask("posture", robot.nv, beyond, stiffness=400, weight=1))
-    hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=400, weight=10))
+    hand = stack.add_task(PositionTask("rh", robot.surface("RightHand").frame_id, stiffness=400, weight=10))
     hand.set_target(np.array([2.0, -2.0, 3.0]))
     q, v = state.q.copy(), state.v.copy()
     saw_limit = saw_speed = False
@@ -49,7 +49,7 @@ def _drive_hand(robot: RobotModel, target: np.ndarray, pairs: list[CollisionPair
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     stack.set_fixed_base(True)
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=0.1))
-    hand = stack.add_task(PositionTask("rh", robot.surface("RightPalm").frame_id, stiffness=40, weight=100))
+    hand = stack.add_task(PositionTask("rh", robot.surface("RightHand").frame_id, stiffness=40, weight=100))
     hand.set_target(target)
     stack.set_collisions(CollisionAvoidance(robot, pairs, environment))
     q, v = state.q.copy(), state.v.copy()

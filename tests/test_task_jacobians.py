@@ -30,7 +30,7 @@ def _fd_derivative(robot: RobotModel, state: RobotState, direction: np.ndarray,
 
 
 def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], np.ndarray], bool]]:
-    rh = robot.surface("RightPalm").frame_id
+    rh = robot.surface("RightHand").frame_id
     lf = robot.surface("LeftSole").frame_id
     base = robot.base_frame_id
     pos_world = PositionTask("rh_world", rh)

@@ -1,0 +1,34 @@
+"""Prepare a robot module's URDF for a simulator: absolute mesh paths, and a negligible inertial for
+links that have none (PyBullet would give each 1 kg: 77.4 kg instead of 62.4 kg for JVRC-1)."""
+
+from __future__ import annotations
+
+import tempfile
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+from mcret.robots.model import RobotModel
+
+
+def simulator_urdf(robot: RobotModel, out_dir: Path | None = None) -> Path:
+    """Write the fixed URDF to ``out_dir`` (a temporary folder by default) and return its path."""
+    tree = ET.parse(robot.urdf_path)
+    root = tree.getroot()
+    mass = robot.module.pybullet.missing_inertial_mass
+    package_root = robot.urdf_path.parent.parent.parent  # .../site-packages for package:// URIs
+    for mesh in root.iter("mesh"):
+        name = mesh.get("filename", "")
+        if name.startswith("package://"):
+            mesh.set("filename", str(package_root / name[len("package://"):]))
+    for link in root.findall("link"):
+        if link.find("inertial") is None:
+            inertial = ET.SubElement(link, "inertial")
+            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
+            ET.SubElement(inertial, "mass", value=repr(mass))
+            ET.SubElement(inertial, "inertia", ixx=repr(mass * 1e-3), ixy="0", ixz="0", iyy=repr(mass * 1e-3),
+                          iyz="0", izz=repr(mass * 1e-3))
+    folder = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="mcret-urdf-"))
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{robot.name}_simulator.urdf"
+    tree.write(path)
+    return path

@@ -1,0 +1,102 @@
+"""Assemble a controller from a loaded scenario: robot, stack, collisions, links, events, machine."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
+from mcret.fsm.machine import RetargetingMachine
+from mcret.fsm.scenario import Gain, Scenario
+from mcret.robots.model import RobotModel
+from mcret.robots.module import CollisionPairSpec
+from mcret.robots.state import RobotState
+from mcret.states.context import (
+    ContactEvent,
+    Context,
+    GainSet,
+    InitParams,
+    LinkRuntime,
+    PhaseGains,
+    References,
+    StabilizeParams,
+)
+from mcret.tasks.collision import CollisionAvoidance, box
+from mcret.tasks.stack import TaskStack
+
+
+def _gain(g: Gain) -> GainSet:
+    return GainSet(g.stiffness, g.weight, g.damping)
+
+
+def phase_gains(s: Scenario) -> PhaseGains:
+    """The scenario's gains as plain numbers."""
+    g = s.resolved_gains()
+    st = g.stabilize
+    return PhaseGains(init=_gain(g.init), track=_gain(g.track), stabilize=_gain(st),
+                      normal=GainSet(st.normal_stiffness or st.stiffness, st.normal_weight),
+                      com=_gain(g.com), posture=_gain(g.posture), init_posture=_gain(g.init_posture),
+                      base_orientation=_gain(g.base_orientation) if g.base_orientation else None)
+
+
+@dataclass
+class Controller:
+    """A ready-to-run controller."""
+
+    loaded: LoadedScenario
+    robot: RobotModel
+    ctx: Context
+    machine: RetargetingMachine
+
+
+def initial_configuration(robot: RobotModel, scenario: Scenario) -> np.ndarray:
+    """Where the robot starts on the lifter: zero posture (or half-sitting), base at the nominal height."""
+    q = robot.half_sitting()
+    if scenario.init.start == "zero":
+        q[7:] = 0.0
+    q[2] += scenario.init.lift
+    return q
+
+
+def build_controller(loaded: LoadedScenario, robot: RobotModel,
+                     references: References | None = None) -> Controller:
+    """Build the context and the machine of a scenario (no backend involved)."""
+    s = loaded.scenario
+    if s.torque_limits:
+        robot.set_torque_limits(s.torque_limits)
+    scene = build_scene(s)
+    refs = references if references is not None else motion_references(s)
+    state = RobotState(robot)
+    stack = TaskStack(robot, dt=s.dt, mode="kinematic", solver=s.solver)
+    pairs: list[CollisionPairSpec] = []
+    if s.self_collisions == "robot":
+        pairs += list(robot.module.self_collisions)
+    elif isinstance(s.self_collisions, list):
+        pairs += [CollisionPairSpec(**p.model_dump()) for p in s.self_collisions]
+    pairs += [CollisionPairSpec(**p.model_dump()) for p in s.collisions]
+    env_bodies = [box(b.name, tuple(b.size), tuple(b.pose.translation),  # type: ignore[arg-type]
+                      tuple(pin.rpy.matrixToRpy(b.pose.rotation))) for b in scene.boxes]  # type: ignore[arg-type]
+    collisions = CollisionAvoidance(robot, pairs, env_bodies) if pairs else None
+    stack.set_collisions(collisions)
+    links: dict[str, LinkRuntime] = {}
+    for name, spec in s.links.items():
+        loi = robot.module.links_of_interest[spec.robot_link or name]
+        surface = robot.surface(loi.surface)
+        links[name] = LinkRuntime(name=name, surface=surface, frame_id=surface.frame_id,
+                                  body=loi.frame if loi.frame in robot.collision_body_names else None,
+                                  track=(spec.human or name) if spec.track else None, contact=spec.contact)
+    events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in s.events]
+    hs = robot.module.half_sitting.base
+    nominal = pin.SE3(pin.rpy.rpyToMatrix(np.asarray(hs.rpy, dtype=float)), np.asarray(hs.xyz, dtype=float))
+    ctx = Context(robot=robot, state=state, stack=stack, scene=scene, references=refs, links=links,
+                  events=events, gains=phase_gains(s),
+                  stabilize=StabilizeParams(s.stabilize.t_epsilon, s.stabilize.completion.distance,
+                                            s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
+                                            s.stabilize.handoff),
+                  init=InitParams(s.init.tolerance, s.init.timeout, s.init.settle), mu=s.mu, dt=s.dt,
+                  collisions=collisions, nominal_base=nominal)
+    q0 = initial_configuration(robot, s)
+    state.update(q0, np.zeros(robot.nv))
+    return Controller(loaded, robot, ctx, RetargetingMachine(ctx))

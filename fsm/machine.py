@@ -1,0 +1,164 @@
+"""The retargeting state machine (Algorithm 1), compiled into a ``transitions`` Machine.
+
+The transition table reads like mc_rtc's ``[from, output, to]``; actions on transitions carry
+Algorithm 1's set updates (E1 ← E1 ∪ {e_j} after Stabilize, E1 ← E1 \\ {e_j} at a leave event).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from transitions import Machine
+
+from mcret.states.balance import add_contact, release_contact
+from mcret.states.base import State
+from mcret.states.context import Context
+from mcret.states.init import Init
+from mcret.states.release import Release
+from mcret.states.stabilize import Stabilize
+from mcret.states.terminal import Done, Failed
+from mcret.states.track import Track
+
+STATES = ("Init", "Track", "Stabilize", "Release", "Done", "Failed")
+ACTIVE = ("Init", "Track", "Stabilize", "Release")
+
+
+@dataclass(frozen=True)
+class Transition:
+    """``source --output--> dest``, with an optional action name run on the way."""
+
+    source: str
+    output: str
+    dest: str
+    action: str | None = None
+
+
+TRANSITIONS: tuple[Transition, ...] = (
+    Transition("Init", "initialized", "Track", "start_clock"),
+    Transition("Track", "approach", "Stabilize"),
+    Transition("Track", "leave", "Release", "remove_contact"),
+    Transition("Track", "end", "Done"),
+    Transition("Stabilize", "positioned", "Track", "add_contact"),
+    Transition("Release", "released", "Track"),
+    *(Transition(s, "fail", "Failed") for s in ACTIVE),
+)
+
+
+class RetargetingMachine:
+    """The compiled machine. Drive it with :meth:`tick` once per control period.
+
+    Attributes:
+        ctx: the shared context.
+        states: the state objects by name.
+        history: visited states, in order (the initial one included).
+    """
+
+    state: str  # set by transitions
+
+    def __init__(self, ctx: Context) -> None:
+        self.ctx = ctx
+        self.states: dict[str, State] = {s.name: s for s in (Init(), Track(), Stabilize(), Release(), Done(),
+                                                               Failed())}
+        self.history: list[str] = []
+        actions: dict[str, Callable[[], None]] = {
+            "start_clock": self._start_clock, "add_contact": self._add_contact,
+            "remove_contact": self._remove_contact,
+        }
+        states = [{"name": n, "on_enter": [self._entering(n)], "on_exit": [self._leaving(n)]} for n in STATES]
+        transitions = [{"trigger": tr.output, "source": tr.source, "dest": tr.dest,
+                        **({"before": [actions[tr.action]]} if tr.action else {})} for tr in TRANSITIONS]
+        self.machine = Machine(model=self, states=states, transitions=transitions, initial="Init",
+                               auto_transitions=False, queued=True, send_event=False)
+        self._started = False
+
+    # --------------------------------------------------------------------------------- lifecycle
+    def _entering(self, name: str) -> Callable[[], None]:
+        def enter() -> None:
+            self.history.append(name)
+            self.states[name].start(self.ctx)
+        return enter
+
+    def _leaving(self, name: str) -> Callable[[], None]:
+        def leave() -> None:
+            self.states[name].teardown(self.ctx)
+        return leave
+
+    def start(self) -> None:
+        """Start the initial state (transitions does not call its on_enter)."""
+        if not self._started:
+            self._started = True
+            self._entering("Init")()
+
+    @property
+    def current(self) -> State:
+        """The active state object."""
+        return self.states[self.state]
+
+    @property
+    def finished(self) -> bool:
+        """True in Done or Failed."""
+        return self.state in ("Done", "Failed")
+
+    def tick(self) -> None:
+        """Run the active state once; fire the output it returns; advance the tracking clock."""
+        self.start()
+        if self.finished:
+            return
+        output = self.current.run(self.ctx)
+        if output is not None:
+            self.fire(output)
+        self.ctx.clock.advance(self.ctx.dt)
+        self.ctx.control_time += self.ctx.dt
+
+    def abort(self, reason: str) -> None:
+        """Go to Failed from any active state, recording why."""
+        if self.ctx.failure_reason is None:
+            self.ctx.failure_reason = reason
+        if self.state in ACTIVE:
+            self.fire("fail")
+
+    def fire(self, output: str) -> None:
+        """Fire a transition by its output name (a state output not valid here is a programming error)."""
+        if not self.machine.get_triggers(self.state).count(output):
+            raise RuntimeError(f"state {self.state} has no transition on output {output!r}")
+        self.machine.events[output].trigger(self)
+
+    # ------------------------------------------------------------------------------------ actions
+    def _record(self, kind: str) -> None:
+        ev = self.ctx.event
+        assert ev is not None
+        self.ctx.executed.append({"link": ev.link, "surface": ev.surface, "t": ev.t, "type": kind,
+                                  "control_time": round(self.ctx.control_time, 6)})
+        self.ctx.next_event += 1
+
+    def _start_clock(self) -> None:
+        self.ctx.clock.t = 0.0
+        self.ctx.clock.running = True
+
+    def _add_contact(self) -> None:
+        ev = self.ctx.event
+        assert ev is not None
+        stabilize = self.states["Stabilize"]
+        assert isinstance(stabilize, Stabilize)
+        _, distance, angle = stabilize.positioned(self.ctx)
+        add_contact(self.ctx, ev.link, ev.surface)
+        self._record("enter")
+        self.ctx.executed[-1].update({"placement_error_m": distance, "placement_angle_deg": angle,
+                                      "stabilize_pause_s": round(stabilize.waited, 6)})
+
+    def _remove_contact(self) -> None:
+        ev = self.ctx.event
+        assert ev is not None
+        release_contact(self.ctx, ev.link)
+        self._record("leave")
+
+
+def mermaid() -> str:
+    """The machine as a Mermaid state diagram."""
+    lines = ["stateDiagram-v2", "    [*] --> Init"]
+    for tr in TRANSITIONS:
+        label = tr.output + (f" / {tr.action}" if tr.action else "")
+        lines.append(f"    {tr.source} --> {tr.dest}: {label}")
+    lines += ["    Done --> [*]", "    Failed --> [*]"]
+    return "\n".join(lines)

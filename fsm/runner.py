@@ -1,0 +1,330 @@
+"""The control loop: one direction of data flow per tick.
+
+    read → update → FSM tick (targets, contact sets) → QP solve → write → checks → log
+
+A run folder holds ``summary.json`` (written at the start with ``result: running``, rewritten at the
+end with the result and the reason), ``log.npz`` (the per-tick log) and ``scenario.yaml`` (the resolved
+scenario). The log and summary are written even when the run fails or is interrupted.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from mcret.backends.base import Backend, BackendState, Command
+from mcret.backends.registry import make_backend
+from mcret.errors import EXIT_OK, EXIT_RUN_FAILED
+from mcret.fsm.controller import Controller, build_controller, initial_configuration
+from mcret.fsm.loader import LoadedScenario
+from mcret.fsm.machine import STATES
+from mcret.fsm.runlog import RunLog, write_json
+from mcret.robots.model import RobotModel
+from mcret.robots.state import integrate
+from mcret.tasks.solver import QPError
+
+
+@dataclass
+class RunOptions:
+    """Command-line overrides of a run."""
+
+    backend: str | None = None
+    gui: bool = False
+    out: Path | None = None
+    realtime: bool = False
+    duration: float | None = None
+    progress: bool = True
+
+
+@dataclass
+class RunResult:
+    """What a run ended with."""
+
+    exit_code: int
+    folder: Path
+    summary: dict[str, Any] = field(default_factory=dict)
+
+
+def _backend(loaded: LoadedScenario, options: RunOptions) -> Backend:
+    spec = loaded.scenario.backend
+    name = options.backend or (spec.name if spec.type == "plugin" else spec.type)
+    if spec.type == "pybullet" and name == "pybullet":
+        opts: dict[str, Any] = spec.model_dump(exclude={"type"})
+        opts["gui"] = opts["gui"] or options.gui
+    elif spec.type == "plugin" and name == spec.name:
+        opts = dict(spec.options)
+    elif name == "pybullet":
+        opts = {"gui": options.gui}
+    else:
+        opts = {}
+    return make_backend(name, **opts)  # type: ignore[no-any-return]
+
+
+def _run_folder(loaded: LoadedScenario, options: RunOptions) -> Path:
+    if options.out is not None:
+        folder = options.out
+    else:
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+        folder = Path(loaded.scenario.output.dir) / f"{loaded.name}-{stamp}"
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def grounded_configuration(ctrl: Controller, q: np.ndarray) -> np.ndarray:
+    """q shifted down so that the lowest corner of the E1 surfaces touches its environment surface."""
+    ctx = ctrl.ctx
+    ctx.state.update(q, np.zeros(ctrl.robot.nv))
+    gaps = []
+    for name in ctx.E1:
+        link = ctx.links[name]
+        surface = ctx.surface(link.contact or "")
+        pose = ctx.state.frame_pose(link.frame_id)
+        corners = (pose.rotation @ link.surface.corners.T).T + pose.translation
+        gaps.append(min(surface.height_of(c) for c in corners))
+    out = q.copy()
+    out[2] -= min(gaps) - 0.0005  # half a millimetre above, so the first contact is a gentle one
+    return out
+
+
+class Runner:
+    """Runs a scenario against a backend and writes its run folder."""
+
+    def __init__(self, loaded: LoadedScenario, robot: RobotModel, options: RunOptions) -> None:
+        self.loaded = loaded
+        self.options = options
+        self.controller = build_controller(loaded, robot)
+        self.ctx = self.controller.ctx
+        self.machine = self.controller.machine
+        self.robot = robot
+        self.backend = _backend(loaded, options)
+        self.folder = _run_folder(loaded, options)
+        self.log = RunLog(list(self.ctx.links), list(STATES))
+        self.failure = loaded.scenario.failure
+        self.timing: dict[str, list[float]] = {"update": [], "build": [], "solve": [], "backend": [], "tick": []}
+        self.q_cmd = self.ctx.state.q.copy()
+        self.v_cmd = np.zeros(robot.nv)
+        self.min_self_distance = math.inf
+        self.unwanted: list[dict[str, Any]] = []
+        self.max_tilt_deg = 0.0
+        self.min_base_height = math.inf
+
+    # -------------------------------------------------------------------------------- summary
+    def _summary(self, result: str, reason: str | None, wall: float) -> dict[str, Any]:
+        ctx = self.ctx
+        sim_time = ctx.control_time
+        t = {k: np.asarray(v) for k, v in self.timing.items()}
+
+        def stats(a: np.ndarray) -> dict[str, float]:
+            if a.size == 0:
+                return {}
+            return {"median_ms": float(np.median(a) * 1e3), "p99_ms": float(np.percentile(a, 99) * 1e3),
+                    "max_ms": float(a.max() * 1e3)}
+
+        expected = [{"link": e.link, "surface": e.surface, "t": e.t, "type": e.type} for e in ctx.events]
+        return {
+            "scenario": self.loaded.name, "file": str(self.loaded.path), "robot": self.robot.name,
+            "backend": self.backend.name, "result": result, "reason": reason,
+            "final_state": self.machine.state, "states_visited": self.machine.history,
+            "events_expected": len(expected), "events_executed": ctx.executed,
+            "all_events_executed": len(ctx.executed) == len(expected) and all(
+                x["link"] == e["link"] and x["type"] == e["type"] for x, e in zip(ctx.executed, expected, strict=False)),
+            "fall": bool(reason is not None and reason.startswith("fall")),
+            "unwanted_contacts": self.unwanted[:20], "unwanted_contact_count": len(self.unwanted),
+            "min_self_collision_distance_m": None if math.isinf(self.min_self_distance) else self.min_self_distance,
+            "min_base_height_m": None if math.isinf(self.min_base_height) else self.min_base_height,
+            "max_base_tilt_deg": self.max_tilt_deg,
+            "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
+            "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
+            "timings": {k: stats(v) for k, v in t.items()},
+        }
+
+    # ----------------------------------------------------------------------------------- checks
+    def _check(self, measured: BackendState) -> str | None:
+        ctx = self.ctx
+        base = pin.XYZQUATToSE3(measured.q[:7])
+        tilt = math.degrees(math.acos(float(np.clip(base.rotation[2, 2], -1.0, 1.0))))
+        self.max_tilt_deg = max(self.max_tilt_deg, tilt)
+        if not ctx.on_lifter:
+            self.min_base_height = min(self.min_base_height, float(base.translation[2]))
+            if base.translation[2] < self.failure.base_height_min:
+                return f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m"
+            if tilt > self.failure.tilt_max_deg:
+                return f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°"
+        if ctx.collisions is not None:
+            d = ctx.collisions.distances()
+            own = [k for k, p in enumerate(ctx.collisions.pairs) if p.body2 in self.robot.collision_body_names]
+            if own:
+                self.min_self_distance = min(self.min_self_distance, float(d[own].min()))
+        allowed = self._allowed_links()
+        for c in measured.contacts:
+            if c.link not in allowed.get(c.body, set()):
+                self.unwanted.append({"time": round(ctx.control_time, 4), "link": c.link, "body": c.body,
+                                      "force_N": c.normal_force})
+                if self.failure.unwanted_contact:
+                    return f"unwanted collision: {c.link} touches {c.body} at t = {ctx.control_time:.3f} s"
+        return None
+
+    def _allowed_links(self) -> dict[str, set[str]]:
+        """Environment body → robot links allowed to touch it now (contacts, stabilising, just released)."""
+        ctx = self.ctx
+        allowed: dict[str, set[str]] = {}
+        groups = self.controller_groups
+        for name, link in ctx.links.items():
+            bodies = []
+            if link.contact is not None:
+                bodies.append(ctx.surface(link.contact).body)
+            if ctx.stabilizing == name and ctx.event is not None:
+                bodies.append(ctx.surface(ctx.event.surface).body)
+            if name in ctx.released_at and ctx.control_time - ctx.released_at[name] < 1.0:
+                bodies += [s.body for s in ctx.scene.surfaces.values()]
+            for body in bodies:
+                allowed.setdefault(body, set()).update(groups[name])
+        return allowed
+
+    @property
+    def controller_groups(self) -> dict[str, set[str]]:
+        """Robot links that belong to each link of interest (its link and the locked links under it)."""
+        if not hasattr(self, "_groups"):
+            full = self.robot.full_model
+            locked = set(self.robot.locked_joints)
+            groups = {}
+            for name, link in self.ctx.links.items():
+                frame = self.robot.module.links_of_interest[self.loaded.scenario.links[name].robot_link or name].frame
+                members = {frame}
+                jid = full.frames[full.getFrameId(frame)].parentJoint
+                for child in range(1, full.njoints):
+                    if full.names[child] in locked and jid in full.supports[child]:
+                        members.add(full.frames[full.getFrameId(full.names[child])].name)
+                        for f in full.frames:
+                            if f.parentJoint == child:
+                                members.add(f.name)
+                groups[name] = members
+            self._groups = groups
+        return self._groups
+
+    # ------------------------------------------------------------------------------------- loop
+    def run(self) -> RunResult:
+        """Run to Done, Failed, the duration limit or Ctrl-C; always write the run folder."""
+        s = self.loaded.scenario
+        folder = self.folder
+        (folder / "scenario.yaml").write_text(yaml.safe_dump(s.model_dump(mode="json"), sort_keys=False))
+        write_json(folder / "summary.json", {"scenario": self.loaded.name, "result": "running"})
+        result, reason = "failed", None
+        wall0 = time.perf_counter()
+        try:
+            self.backend.connect(self.robot, self.ctx.scene, initial_configuration(self.robot, s), s.dt)
+            result, reason = self._loop(wall0)
+        except KeyboardInterrupt:
+            result, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+        finally:
+            wall = time.perf_counter() - wall0
+            try:
+                self.backend.close()
+            finally:
+                self.log.save(folder / "log.npz")
+                summary = self._summary(result, reason, wall)
+                write_json(folder / "summary.json", summary)
+        if self.options.progress:
+            print(file=sys.stderr)
+        return RunResult(EXIT_OK if result == "success" else EXIT_RUN_FAILED, folder, summary)
+
+    def _loop(self, wall0: float) -> tuple[str, str | None]:
+        ctx, machine, backend, robot = self.ctx, self.machine, self.backend, self.robot
+        dt = self.loaded.scenario.dt
+        limit = self.options.duration or self.loaded.scenario.duration
+        hold_ticks = int(0.5 / dt)
+        last_print = 0.0
+        state_index = {n: i for i, n in enumerate(STATES)}
+        machine.start()
+        while True:
+            t0 = time.perf_counter()
+            measured = backend.read() if not ctx.on_lifter else None
+            q, v = (measured.q, measured.v) if measured is not None else (self.q_cmd, self.v_cmd)
+            ctx.state.update(q, v)
+            t1 = time.perf_counter()
+            machine.tick()
+            if ctx.lower_request:  # Init asks to be put on the ground
+                ctx.lower_request = False
+                q_down = grounded_configuration(self.controller, ctx.state.q)
+                backend.lower(q_down)
+                self.q_cmd, self.v_cmd = q_down, np.zeros(robot.nv)
+                continue
+            try:
+                sol = ctx.stack.solve(ctx.state)
+            except QPError as exc:
+                machine.abort(f"infeasible QP in {machine.state}: {exc}")
+                return "failed", ctx.failure_reason
+            q_next, v_next = integrate(robot.model, ctx.state.q, ctx.state.v, sol.qdd, dt)
+            t2 = time.perf_counter()
+            if ctx.on_lifter:
+                backend.hold(q_next, v_next)
+                self.q_cmd, self.v_cmd = q_next, v_next
+            else:
+                backend.write(Command(sol.qdd, sol.tau, q_next, v_next))
+            t3 = time.perf_counter()
+            if measured is not None:
+                problem = self._check(measured)
+                if problem is not None and machine.state != "Failed":
+                    machine.abort(problem)
+            self._log(sol, measured, state_index[machine.state])
+            self.timing["update"].append(t1 - t0)
+            self.timing["build"].append(sol.build_time)
+            self.timing["solve"].append(sol.solve_time)
+            self.timing["backend"].append(t3 - t2)
+            self.timing["tick"].append(time.perf_counter() - t0)
+            if machine.state == "Done":
+                return "success", None
+            if machine.state == "Failed":
+                hold_ticks -= 1
+                if hold_ticks <= 0 or ctx.failure_reason is None:
+                    return "failed", ctx.failure_reason
+            if limit is not None and ctx.clock.running and ctx.clock.t >= limit:
+                return "success", f"duration limit of {limit} s reached"
+            if self.options.realtime:
+                ahead = ctx.control_time - (time.perf_counter() - wall0)
+                if ahead > 0:
+                    time.sleep(ahead)
+            if self.options.progress and time.perf_counter() - last_print > 0.25:
+                last_print = time.perf_counter()
+                wall = last_print - wall0
+                print(f"\r  t = {ctx.clock.t:6.2f} s  control {ctx.control_time:6.2f} s  {machine.state:<9s} "
+                      f"E1 = {','.join(ctx.E1):<40s} RTF {ctx.control_time / wall:4.2f}x", end="", file=sys.stderr)
+
+    def _log(self, sol: Any, measured: BackendState | None, state_index: int) -> None:
+        ctx = self.ctx
+        names = self.log.link_names
+        forces = np.array([float(sol.wrenches[n][2]) if n in sol.wrenches else 0.0 for n in names])
+        positions = np.array([ctx.state.frame_pose(ctx.links[n].frame_id).translation for n in names])
+        refs = np.array([ctx.reference(n, ctx.clock.t)[0] if ctx.links[n].track else positions[i]
+                         for i, n in enumerate(names)])
+        sim_forces = np.zeros(len(names))
+        if measured is not None:
+            groups = self.controller_groups
+            for c in measured.contacts:
+                for i, n in enumerate(names):
+                    if c.link in groups[n]:
+                        sim_forces[i] += c.normal_force
+        self.log.append(
+            time=ctx.control_time, t=ctx.clock.t, state=state_index, paused=int(ctx.clock.paused),
+            q=ctx.state.q.copy(), v=ctx.state.v.copy(), qdd=sol.qdd,
+            tau=sol.tau if sol.tau is not None else np.zeros(self.robot.na),
+            com=ctx.state.com.copy(), link_pos=positions, link_ref=refs,
+            in_contact=np.array([ctx.links[n].contact is not None for n in names]),
+            qp_normal_force=forces, sim_normal_force=sim_forces,
+            build_time=sol.build_time, solve_time=sol.solve_time,
+        )
+
+
+def run_scenario(loaded: LoadedScenario, options: RunOptions) -> RunResult:
+    """Run a loaded scenario (a fresh robot model, so per-scenario torque limits stay local)."""
+    robot = RobotModel(loaded.robot_module, source_dir=loaded.path.parent)
+    return Runner(loaded, robot, options).run()

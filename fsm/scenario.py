@@ -1,0 +1,280 @@
+"""Scenario files: the pydantic schema of everything a run needs, declared without code.
+
+A scenario names the robot module, the backend, the environment (floor, boxes, named contact
+surfaces), the motion source, the links of interest (robot link ↔ human segment, contact at the start,
+contact surface), gains per phase, the contact events η = (link, surface, t, enter/leave), the
+stabilisation criteria, collision pairs, failure thresholds and outputs.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+Vec3 = tuple[float, float, float]
+Face = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
+
+
+class Strict(BaseModel):
+    """Every scenario block forbids unknown keys: a typo is an error, never a silent default."""
+
+    model_config = ConfigDict(extra="forbid")
+
+
+class Pose(Strict):
+    """A pose: position [m] and roll-pitch-yaw [rad]."""
+
+    xyz: Vec3 = (0.0, 0.0, 0.0)
+    rpy: Vec3 = (0.0, 0.0, 0.0)
+
+
+class BoxSurface(Strict):
+    """A named contact surface on one face of a box."""
+
+    name: str
+    face: Face = "+z"
+
+
+class PlaneBody(Strict):
+    """An infinite horizontal floor at ``height`` [m], with one named surface (its top)."""
+
+    type: Literal["plane"]
+    height: float = 0.0
+    friction: float = Field(0.8, gt=0)
+    surface: str = "ground"
+
+
+class BoxBody(Strict):
+    """A fixed box: full side lengths [m], the pose of its centre, friction, and named face surfaces."""
+
+    type: Literal["box"]
+    size: Annotated[Vec3, Field(description="full side lengths along x, y, z [m]")]
+    pose: Pose = Pose()
+    friction: float = Field(0.7, gt=0)
+    surfaces: list[BoxSurface] = Field(default_factory=list)
+
+    @field_validator("size")
+    @classmethod
+    def _positive(cls, v: Vec3) -> Vec3:
+        if min(v) <= 0:
+            raise ValueError("every side length must be > 0")
+        return v
+
+
+Body = Annotated[PlaneBody | BoxBody, Field(discriminator="type")]
+
+
+class KinematicBackend(Strict):
+    """Integrates the QP's q̈ (no simulator): fast and deterministic."""
+
+    type: Literal["kinematic"]
+
+
+class PybulletBackend(Strict):
+    """PyBullet dynamics simulation.
+
+    Attributes:
+        physics_dt: physics step [s]; the control period must be a whole number of steps.
+        control: ``torque`` (the QP's u, plus a PD on the integrated QP state) or ``position``
+            (PyBullet's joint servos on the integrated QP state).
+        kp, kd: gains [N·m/rad, N·m·s/rad] of the PD added in torque mode (0 for pure feed-forward).
+        gui: open the PyBullet GUI.
+    """
+
+    type: Literal["pybullet"]
+    physics_dt: float = Field(0.001, gt=0)
+    control: Literal["torque", "position"] = "torque"
+    kp: float = Field(0.0, ge=0)
+    kd: float = Field(0.0, ge=0)
+    gui: bool = False
+
+
+class PluginBackend(Strict):
+    """A third-party backend found through the ``mcret.backends`` entry-point group."""
+
+    type: Literal["plugin"]
+    name: str
+    options: dict[str, object] = Field(default_factory=dict)
+
+
+BackendSpec = Annotated[KinematicBackend | PybulletBackend | PluginBackend, Field(discriminator="type")]
+
+
+class Keyframe(Strict):
+    """A link waypoint: time [s] and world position [m] of the link's contact-surface centre."""
+
+    t: float = Field(ge=0)
+    xyz: Vec3
+
+
+class KeyframeMotion(Strict):
+    """A motion given as waypoints per link, joined by minimum-jerk segments (rest at every waypoint)."""
+
+    type: Literal["keyframes"]
+    links: dict[str, list[Keyframe]]
+    end: float | None = Field(None, gt=0, description="end of motion [s]; default: the last waypoint")
+
+    @field_validator("links")
+    @classmethod
+    def _ordered(cls, links: dict[str, list[Keyframe]]) -> dict[str, list[Keyframe]]:
+        for name, frames in links.items():
+            if not frames:
+                raise ValueError(f"{name}: at least one waypoint is needed")
+            times = [k.t for k in frames]
+            if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+                raise ValueError(f"{name}: waypoint times must increase strictly, got {times}")
+        return links
+
+
+MotionSpec = Annotated[KeyframeMotion, Field(discriminator="type")]
+
+
+class LinkSpec(Strict):
+    """A link of interest.
+
+    Attributes:
+        robot_link: the robot module's link of interest (default: this entry's name).
+        human: the human segment that drives it (MVN/BVH name), or the keyframe track name.
+        contact: environment surface the link is on at the start (E1), or none (E2).
+        track: track the human while free (default true).
+    """
+
+    robot_link: str | None = None
+    human: str | None = None
+    contact: str | None = None
+    track: bool = True
+
+
+class Gain(Strict):
+    """Stiffness K [1/s²] (damping 2√K unless given [1/s]) and weight of a task."""
+
+    stiffness: float = Field(gt=0)
+    damping: float | None = Field(None, ge=0)
+    weight: float = Field(gt=0)
+
+
+class StabilizeGain(Gain):
+    """Gains of the stabilisation phase: the link's position task and its normal task."""
+
+    normal_weight: float = Field(5000.0, gt=0)
+    normal_stiffness: float | None = Field(None, gt=0)
+
+
+class Gains(Strict):
+    """Gains per phase (paper: K = 5 in Init, 40 in Track)."""
+
+    init: Gain = Gain(stiffness=5.0, weight=100.0)
+    track: Gain = Gain(stiffness=40.0, weight=1000.0)
+    stabilize: StabilizeGain = StabilizeGain(stiffness=20.0, weight=1000.0)
+    com: Gain = Gain(stiffness=10.0, weight=10000.0)
+    posture: Gain = Gain(stiffness=1.0, weight=1.0)
+    init_posture: Gain = Gain(stiffness=5.0, weight=1.0)
+    base_orientation: Gain | None = Gain(stiffness=10.0, weight=100.0)
+
+
+class Event(Strict):
+    """A contact change η = (link, surface, t, type)."""
+
+    link: str
+    surface: str
+    t: float = Field(ge=0)
+    type: Literal["enter", "leave"]
+
+
+class Completion(Strict):
+    """"Contact positioned": surface-centre distance [m] and normal angle [deg] below thresholds.
+
+    ``timeout`` [s]: the run fails if the contact is not positioned this long after t_j.
+    """
+
+    distance: float = Field(0.005, gt=0)
+    angle_deg: float = Field(3.0, gt=0)
+    timeout: float = Field(3.0, gt=0)
+
+
+class StabilizeSpec(Strict):
+    """Stabilisation before contact: starts t_ε [s] before t_j."""
+
+    t_epsilon: float = Field(1.0, gt=0)
+    completion: Completion = Completion()
+    handoff: float = Field(0.1, ge=0, description="force hand-off time when a contact is released [s]")
+
+
+class InitSpec(Strict):
+    """Kinematic initialisation on the lifter.
+
+    Attributes:
+        start: ``zero`` (all joints 0) or ``half_sitting``.
+        lift: height [m] of the soles above the floor while on the lifter.
+        tolerance: link position error [m] below which the robot is put down.
+        timeout: the run fails if initialisation takes longer [s].
+        settle: time [s] of dynamic standing after the robot is put down, before tracking starts.
+    """
+
+    start: Literal["zero", "half_sitting"] = "zero"
+    lift: float = Field(0.05, ge=0)
+    tolerance: float = Field(0.01, gt=0)
+    timeout: float = Field(15.0, gt=0)
+    settle: float = Field(1.0, ge=0)
+
+
+class CollisionSpec(Strict):
+    """A collision pair for the damper (8): robot body vs robot body or environment body."""
+
+    body1: str
+    body2: str
+    d_i: float = Field(0.05, gt=0)
+    d_s: float = Field(0.01, ge=0)
+    xi: float = Field(0.5, gt=0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> CollisionSpec:
+        if self.d_i <= self.d_s:
+            raise ValueError(f"d_i ({self.d_i}) must be larger than d_s ({self.d_s})")
+        return self
+
+
+class FailureSpec(Strict):
+    """When a run has failed: a fall (base below a height or tilted), or an unwanted collision."""
+
+    base_height_min: float = Field(0.5, description="[m]")
+    tilt_max_deg: float = Field(30.0, gt=0)
+    unwanted_contact: bool = Field(True, description="fail on robot-environment contact outside contacts")
+
+
+class OutputSpec(Strict):
+    """Where a run writes its folder (relative paths are relative to the working directory)."""
+
+    dir: str = "runs"
+
+
+class Scenario(Strict):
+    """A retargeting scenario."""
+
+    name: str | None = None
+    robot: str = "jvrc1"
+    torque_limits: dict[str, float] = Field(default_factory=dict, description="overrides [N·m]")
+    backend: BackendSpec = PybulletBackend(type="pybullet")
+    dt: float = Field(0.005, gt=0, description="control period [s]")
+    duration: float | None = Field(None, gt=0, description="stop after this much tracking time [s]")
+    environment: dict[str, Body] = Field(default_factory=dict)
+    motion: MotionSpec
+    links: dict[str, LinkSpec]
+    gain_profiles: dict[str, Gains] = Field(default_factory=dict)
+    gains: Gains | str = Gains()
+    events: list[Event] = Field(default_factory=list)
+    stabilize: StabilizeSpec = StabilizeSpec()
+    init: InitSpec = InitSpec()
+    collisions: list[CollisionSpec] = Field(default_factory=list)
+    self_collisions: Literal["robot", "none"] | list[CollisionSpec] = "robot"
+    failure: FailureSpec = FailureSpec()
+    output: OutputSpec = OutputSpec()
+    solver: str = "proxsuite"
+    mu: float = Field(0.7, gt=0, description="friction coefficient of the contact model")
+
+    def resolved_gains(self) -> Gains:
+        """The gains, with a profile name resolved (checked at load)."""
+        if isinstance(self.gains, str):
+            return self.gain_profiles[self.gains]
+        return self.gains

@@ -1,0 +1,102 @@
+"""The state lifecycle (as in mc_rtc): ``start`` once, ``run`` every tick, ``teardown`` once.
+
+A state leaves no task behind: everything it adds through :meth:`State.add_task` is removed by
+:meth:`State.teardown`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mcret.states.context import Context, GainSet
+from mcret.tasks.base import Task
+from mcret.tasks.link import ContactNormalTask, PositionTask
+
+LIFT_OFF = 0.03  # [m] a released link keeps facing its surface until it is this far from it
+
+
+class State:
+    """Base class of the machine's states."""
+
+    name = "State"
+
+    def __init__(self) -> None:
+        self._added: list[str] = []
+
+    def start(self, ctx: Context) -> None:
+        """Configure the stack when the state becomes active."""
+
+    def run(self, ctx: Context) -> str | None:
+        """One control tick; return the output that triggers a transition, or None."""
+        return None
+
+    def teardown(self, ctx: Context) -> None:
+        """Remove every task this state added."""
+        for name in self._added:
+            if name in ctx.stack.tasks:
+                ctx.stack.remove_task(name)
+        self._added.clear()
+
+    # ----------------------------------------------------------------------------------- helpers
+    def add_task(self, ctx: Context, task: Task) -> Task:
+        """Add a task to the shared stack and remember to remove it on teardown."""
+        ctx.stack.add_task(task)
+        self._added.append(task.name)
+        return task
+
+    @property
+    def added_tasks(self) -> list[str]:
+        """Names of the tasks this state has added and not yet removed."""
+        return list(self._added)
+
+
+class TrackingState(State):
+    """A state that tracks the human reference with the free (E2) links (eq. 9, tracking gains)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.trackers: dict[str, PositionTask] = {}
+        self.lift_normals: dict[str, ContactNormalTask] = {}
+
+    def start_tracking(self, ctx: Context, skip: tuple[str, ...] = ()) -> None:
+        """Add a world-position tracking task for every free, tracked link not in ``skip``."""
+        g: GainSet = ctx.gains.track
+        self.trackers = {}
+        for name in ctx.E2:
+            link = ctx.links[name]
+            if link.track is None or name in skip or name in ctx.stack.contacts:
+                continue
+            task = PositionTask(f"{name}/track", link.frame_id, stiffness=g.stiffness, damping=g.damping,
+                                weight=g.weight)
+            self.trackers[name] = task
+            self.add_task(ctx, task)
+        self.lift_normals = {}
+        for name, surface in ctx.lifting.items():
+            if name in self.trackers:
+                gn = ctx.gains.normal
+                self.lift_normals[name] = ContactNormalTask(f"{name}/lift_normal", ctx.links[name].frame_id,
+                                                            ctx.surface(surface).normal, stiffness=gn.stiffness,
+                                                            weight=gn.weight)
+                self.add_task(ctx, self.lift_normals[name])
+        self.update_tracking(ctx)
+
+    def update_tracking(self, ctx: Context) -> None:
+        """Set every tracker's reference (position, velocity, acceleration) at the clock's time."""
+        t = ctx.clock.t
+        for name, task in self.trackers.items():
+            p, v, a = ctx.reference(name, t)
+            if ctx.clock.paused:  # time stands still: hold the reference, no feed-forward
+                v, a = np.zeros(3), np.zeros(3)
+            task.set_target(p, v, a)
+        for name in list(self.lift_normals):  # lifted off far enough: the link may turn freely again
+            height = ctx.surface(ctx.lifting[name]).height_of(ctx.state.frame_pose(ctx.links[name].frame_id).translation)
+            if height > LIFT_OFF:
+                ctx.stack.remove_task(self.lift_normals.pop(name).name)
+                self._added.remove(f"{name}/lift_normal")
+                del ctx.lifting[name]
+
+    def teardown(self, ctx: Context) -> None:
+        """Remove the trackers (and anything else added)."""
+        super().teardown(ctx)
+        self.trackers = {}
+        self.lift_normals = {}

@@ -1,0 +1,184 @@
+"""What the states share: the robot, the task stack, the scene, the links of interest, the clock."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import pinocchio as pin
+
+from mcret.robots.model import RobotModel, Surface
+from mcret.robots.state import RobotState
+from mcret.scene import Scene, SceneSurface
+from mcret.tasks.collision import CollisionAvoidance
+from mcret.tasks.stack import TaskStack
+from mcret.tasks.support import polygon_centroid, support_polygon
+
+
+class References(Protocol):
+    """Link references in the robot's world: ``sample(track, t) -> (position, velocity, acceleration)``."""
+
+    end: float
+
+    def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Reference of a track at time t [m, m/s, m/s²]."""
+        ...
+
+
+@dataclass
+class LinkRuntime:
+    """A link of interest during a run.
+
+    Attributes:
+        name: scenario name of the link.
+        surface: the robot contact surface used by the link.
+        frame_id: Pinocchio id of that surface frame.
+        body: the robot collision body of the link (for pairs with the environment), if any.
+        track: reference track name (None: not tracked).
+        contact: environment surface the link is on (E1), or None (E2).
+    """
+
+    name: str
+    surface: Surface
+    frame_id: int
+    body: str | None
+    track: str | None
+    contact: str | None = None
+
+
+@dataclass
+class ContactEvent:
+    """η = (link, surface, t, type)."""
+
+    link: str
+    surface: str
+    t: float
+    type: str
+
+
+@dataclass
+class Clock:
+    """The tracking clock (owned by the machine): it pauses while a contact is being positioned."""
+
+    t: float = 0.0
+    running: bool = False
+    paused: bool = False
+
+    def advance(self, dt: float) -> None:
+        """Move on by dt [s] unless stopped or paused."""
+        if self.running and not self.paused:
+            self.t += dt
+
+
+@dataclass
+class StabilizeParams:
+    """Stabilisation settings (see the scenario's ``stabilize`` block)."""
+
+    t_epsilon: float
+    distance: float
+    angle_deg: float
+    timeout: float
+    handoff: float
+
+
+@dataclass
+class InitParams:
+    """Initialisation settings (see the scenario's ``init`` block)."""
+
+    tolerance: float
+    timeout: float
+    settle: float
+
+
+@dataclass
+class GainSet:
+    """Stiffness [1/s²] and weight of one task family (damping 2√K unless given)."""
+
+    stiffness: float
+    weight: float
+    damping: float | None = None
+
+
+@dataclass
+class PhaseGains:
+    """Gains of every phase."""
+
+    init: GainSet
+    track: GainSet
+    stabilize: GainSet
+    normal: GainSet
+    com: GainSet
+    posture: GainSet
+    init_posture: GainSet
+    base_orientation: GainSet | None
+
+
+@dataclass
+class Context:
+    """Everything a state may read or configure during a tick."""
+
+    robot: RobotModel
+    state: RobotState
+    stack: TaskStack
+    scene: Scene
+    references: References
+    links: dict[str, LinkRuntime]
+    events: list[ContactEvent]
+    gains: PhaseGains
+    stabilize: StabilizeParams
+    init: InitParams
+    mu: float
+    dt: float
+    collisions: CollisionAvoidance | None = None
+    clock: Clock = field(default_factory=Clock)
+    next_event: int = 0
+    control_time: float = 0.0
+    nominal_base: pin.SE3 = field(default_factory=pin.SE3.Identity)
+    on_lifter: bool = True
+    lower_request: bool = False
+    failure_reason: str | None = None
+    executed: list[dict[str, object]] = field(default_factory=list)
+    released_at: dict[str, float] = field(default_factory=dict)
+    releasing: dict[str, str] = field(default_factory=dict)
+    lifting: dict[str, str] = field(default_factory=dict)
+    stabilizing: str | None = None
+
+    @property
+    def E1(self) -> list[str]:
+        """Links in contact."""
+        return [n for n, lk in self.links.items() if lk.contact is not None]
+
+    @property
+    def E2(self) -> list[str]:
+        """Links not in contact."""
+        return [n for n, lk in self.links.items() if lk.contact is None]
+
+    @property
+    def event(self) -> ContactEvent | None:
+        """The next contact event, if any."""
+        return self.events[self.next_event] if self.next_event < len(self.events) else None
+
+    def surface(self, name: str) -> SceneSurface:
+        """An environment surface."""
+        return self.scene.surfaces[name]
+
+    def reference(self, link: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The reference of a link at tracking time t (world)."""
+        track = self.links[link].track
+        if track is None:
+            p = self.state.frame_pose(self.links[link].frame_id).translation.copy()
+            return p, np.zeros(3), np.zeros(3)
+        return self.references.sample(track, t)
+
+    def support_center(self) -> np.ndarray:
+        """h[E1]: centre of the hull of the ground projections of the active contacts' corners (2,)."""
+        corners = [c.world_corners(self.state) for c in self.stack.contacts.values() if not c.releasing]
+        return polygon_centroid(support_polygon(np.vstack(corners)))
+
+    def set_pair_enabled(self, link: str, surface: str, enabled: bool) -> None:
+        """Enable or disable the damper between a link's body and the body holding a surface."""
+        body = self.links[link].body
+        if self.collisions is None or body is None:
+            return
+        self.collisions.set_enabled(body, self.surface(surface).body, enabled)

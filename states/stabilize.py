@@ -1,0 +1,98 @@
+"""Stabilize: QP (16) — put link e_j on surface s_j before the contact is added; time pauses at t_j."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from mcret.states.base import TrackingState
+from mcret.states.context import Context
+from mcret.tasks.link import ContactNormalTask, PositionTask
+
+
+class Stabilize(TrackingState):
+    """Position and orient the link of the next enter event on its surface.
+
+    The link goes to x_surf, the projection of its human reference at t_j onto the surface along the
+    surface normal, with the contact-normal task φ → 1; the other free links keep tracking. While the
+    link is still far from parallel to the surface it aims ``approach`` metres above x_surf (down to 0
+    as the normal angle closes from 20° to the completion angle), so no corner is driven into the
+    surface before the link is turned. The clock
+    stops at t_j until the contact is positioned (distance and normal angle below the completion
+    thresholds); then the output ``positioned`` lets the machine add the contact (E2 → E1).
+    """
+
+    name = "Stabilize"
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.link = ""
+        self.target = np.zeros(3)
+        self.waited = 0.0
+        self.approach = 0.03
+        self.normal = np.zeros(3)
+        self.position_task: PositionTask | None = None
+        self.normal_task: ContactNormalTask | None = None
+
+    def start(self, ctx: Context) -> None:
+        """Add the positioning and normal tasks of e_j, and the trackers of the other free links."""
+        event = ctx.event
+        assert event is not None and event.type == "enter"
+        self.link = event.link
+        link = ctx.links[event.link]
+        surface = ctx.surface(event.surface)
+        reference, _, _ = ctx.reference(event.link, event.t)
+        self.target = surface.project(reference)
+        self.normal = surface.normal.copy()
+        g, gn = ctx.gains.stabilize, ctx.gains.normal
+        self.position_task = PositionTask(f"{event.link}/stabilize", link.frame_id, stiffness=g.stiffness,
+                                          damping=g.damping, weight=g.weight)
+        self.position_task.set_target(self.target)
+        self.add_task(ctx, self.position_task)
+        self.normal_task = ContactNormalTask(f"{event.link}/normal", link.frame_id, surface.normal,
+                                             stiffness=gn.stiffness, weight=gn.weight)
+        self.add_task(ctx, self.normal_task)
+        ctx.set_pair_enabled(event.link, event.surface, False)  # the link is meant to touch this body
+        ctx.stabilizing = event.link
+        self.waited = 0.0
+        self.start_tracking(ctx, skip=(event.link,))
+
+    def positioned(self, ctx: Context) -> tuple[bool, float, float]:
+        """(positioned?, surface-centre distance to x_surf [m], normal angle [deg])."""
+        assert self.position_task is not None and self.normal_task is not None
+        here = ctx.state.frame_pose(self.position_task.frame_id).translation
+        distance = float(np.linalg.norm(self.target - here))
+        phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
+        angle = math.degrees(math.acos(phi))
+        ok = distance <= ctx.stabilize.distance and angle <= ctx.stabilize.angle_deg
+        return ok, distance, angle
+
+    def run(self, ctx: Context) -> str | None:
+        """Stabilise; pause the clock at t_j; output ``positioned`` once positioned at t = t_j."""
+        event = ctx.event
+        assert event is not None
+        if ctx.clock.t >= event.t - 1e-9:
+            ctx.clock.t = event.t
+            ctx.clock.paused = True
+            self.waited += ctx.dt
+        self.update_tracking(ctx)
+        assert self.position_task is not None and self.normal_task is not None
+        phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
+        lift = np.clip((math.degrees(math.acos(phi)) - ctx.stabilize.angle_deg) / (20.0 - ctx.stabilize.angle_deg),
+                       0.0, 1.0)
+        self.position_task.set_target(self.target + self.normal * (self.approach * lift))
+        ok, distance, angle = self.positioned(ctx)
+        if ok and ctx.clock.paused:
+            return "positioned"
+        if self.waited > ctx.stabilize.timeout:
+            ctx.failure_reason = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.timeout} s "
+                                  f"after t = {event.t} s (distance {distance * 1000:.1f} mm, angle {angle:.1f}°)")
+            return "fail"
+        return None
+
+    def teardown(self, ctx: Context) -> None:
+        """Remove the state's tasks; the clock runs again."""
+        super().teardown(ctx)
+        ctx.clock.paused = False
+        ctx.stabilizing = None
