@@ -10,9 +10,9 @@ so that the approach speed after one tick is at most ξ (d − d_s)/(d_i − d_s
 
 A robot hull approaching a flat environment box face-to-face has no unique witness point: it jumps
 between hull corners from tick to tick, and constraining only one lets the others rotate through the
-security distance. For robot ↔ environment-box pairs the rows are therefore written for the
-``box_points`` hull vertices closest to the box (exact vertex-to-box distances), which bounds the whole
-face; hull ↔ hull pairs use coal's witness points.
+security distance. For robot ↔ environment-box pairs, rows are therefore written for coal's witness
+points and for the ``box_points`` hull vertices closest to the box (exact vertex-to-box distances),
+which bounds the whole face; hull ↔ hull pairs use coal's witness points only.
 """
 
 from __future__ import annotations
@@ -65,7 +65,7 @@ class CollisionAvoidance:
     """
 
     def __init__(self, robot: RobotModel, pairs: list[CollisionPairSpec],
-                 environment: list[EnvironmentBody] | None = None, box_points: int = 4) -> None:
+                 environment: list[EnvironmentBody] | None = None, box_points: int = 6) -> None:
         self.robot = robot
         self.geom = pin.GeometryModel()
         for g in robot.collision_model.geometryObjects:
@@ -98,7 +98,7 @@ class CollisionAvoidance:
                 pts = np.array([g1.geometry.point(i) for i in range(g1.geometry.num_points)])
                 in_joint = (g1.placement.rotation @ pts.T).T + g1.placement.translation
                 self._box_pairs[k] = (in_joint, g2.placement, np.array(g2.geometry.halfSide), g1.parentJoint)
-        self.n_rows = sum(box_points if k in self._box_pairs else 1 for k in range(len(self.pairs)))
+        self.n_rows = sum(box_points + 1 if k in self._box_pairs else 1 for k in range(len(self.pairs)))
         self.gdata = pin.GeometryData(self.geom)
         for req in self.gdata.distanceRequests:
             req.enable_signed_distance = True
@@ -177,7 +177,7 @@ class CollisionAvoidance:
         if inside.any():  # penetrating vertices: depth to the nearest face, negative
             depth = half - np.abs(local[inside])
             dist[inside] = -depth.min(axis=1)
-        order = np.argsort(dist)[: self.box_points]
+        order = _spread_selection(world, dist, self.box_points)
         out = []
         for i in order:
             if dist[i] > 0:
@@ -197,17 +197,19 @@ class CollisionAvoidance:
         """Rows of constraint (8): ``Jd q̈ ≥ lower`` (lower = −inf for points beyond d_i).
 
         Returns:
-            (Jd (n_rows, nv), lower (n_rows,)), one row per pair, ``box_points`` rows per box pair.
+            (Jd (n_rows, nv), lower (n_rows,)), one row per pair, 1 + ``box_points`` rows per box pair.
         """
         Jd = np.zeros((self.n_rows, state.model.nv))
         lower = np.full(self.n_rows, -np.inf)
         row = 0
         for k, (j1, j2) in enumerate(self._joints):
-            count = self.box_points if k in self._box_pairs else 1
+            count = self.box_points + 1 if k in self._box_pairs else 1
             if not self.enabled[k] or self._distances[k] >= self.d_i[k]:
                 row += count
                 continue
-            candidates = self._box_vertex_readings(state, k) if k in self._box_pairs else [self.reading(k)]
+            candidates = [self.reading(k)]
+            if k in self._box_pairs:
+                candidates += self._box_vertex_readings(state, k)
             for r, cand in enumerate(candidates):
                 if cand.distance >= self.d_i[k]:
                     continue
@@ -220,6 +222,28 @@ class CollisionAvoidance:
                 lower[row + r] = (-self.xi[k] * ratio - d_dot) / dt - n @ (a2 - a1)
             row += count
         return Jd, lower
+
+
+def _spread_selection(points: np.ndarray, dist: np.ndarray, k: int, face: float = 0.005) -> np.ndarray:
+    """Indices of k points: the nearest, then the ones spread farthest apart among those within ``face``
+    [m] of the nearest (the corners of a face lying flat on the box), then the next nearest."""
+    order = np.argsort(dist)
+    near = order[dist[order] <= dist[order[0]] + face]
+    chosen = [int(near[0])]
+    if near.size > 1:
+        gap = np.linalg.norm(points[near] - points[near[0]], axis=1)
+        while len(chosen) < min(k, near.size):
+            i = int(np.argmax(gap))
+            if gap[i] <= 1e-9:
+                break
+            chosen.append(int(near[i]))
+            gap = np.minimum(gap, np.linalg.norm(points[near] - points[near[i]], axis=1))
+    for i in order:
+        if len(chosen) >= k:
+            break
+        if int(i) not in chosen:
+            chosen.append(int(i))
+    return np.array(chosen[:k])
 
 
 def box(name: str, size: tuple[float, float, float], xyz: tuple[float, float, float],

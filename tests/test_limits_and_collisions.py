@@ -100,12 +100,12 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
     pairs = [CollisionPairSpec(body1="R_WRIST_Y_S", body2="WAIST_R_S", d_i=5.0, d_s=0.0),
              CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S", d_i=5.0, d_s=0.0),
              CollisionPairSpec(body1="L_WRIST_Y_S", body2="table", d_i=5.0, d_s=0.0)]
-    ca = CollisionAvoidance(robot, pairs, [table], box_points=1)
+    ca = CollisionAvoidance(robot, pairs, [table], box_points=1)  # rows: 2 hull pairs, box witness + vertex
     checked = 0
 
     def distances(state: RobotState) -> np.ndarray:
         ca.update(state)
-        return np.array([*ca.distances()[:2], ca._box_vertex_readings(state, 2)[0].distance])
+        return np.array([*ca.distances(), ca._box_vertex_readings(state, 2)[0].distance])
 
     for _ in range(6):
         state = random_state(robot, rng)
