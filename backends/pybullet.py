@@ -59,7 +59,8 @@ class PybulletBackend:
 
     def __init__(self, physics_dt: float = 0.001, control: str = "torque", kp: float = 0.0, kd: float = 0.0,
                  gui: bool = False) -> None:
-        import pybullet
+        with _quiet_stdout():  # its import prints a build banner from C
+            import pybullet
 
         if control not in ("torque", "position"):
             raise InputError(f"pybullet control must be 'torque' or 'position', got {control!r}")
@@ -147,11 +148,14 @@ class PybulletBackend:
         return BackendState(self.time, q, v, self.contacts())
 
     def contacts(self) -> list[ContactReading]:
-        """Every robot ↔ environment contact point with its normal force."""
+        """Every robot ↔ environment contact point that touches (distance ≤ 0 or a force), with its force.
+
+        PyBullet also reports points within its contact margin that do not touch yet: those are skipped.
+        """
         out = []
         for c in self.p.getContactPoints(bodyA=self.body, physicsClientId=self.client):
             other = self.scene_bodies.get(c[2])
-            if other is None:
+            if other is None or (c[8] > 0.0 and c[9] <= 0.0):
                 continue
             out.append(ContactReading(self.link_names.get(c[3], str(c[3])), other, float(c[9]),
                                       np.asarray(c[5])))

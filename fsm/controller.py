@@ -85,7 +85,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel,
         loi = robot.module.links_of_interest[spec.robot_link or name]
         surface = robot.surface(loi.surface)
         links[name] = LinkRuntime(name=name, surface=surface, frame_id=surface.frame_id,
-                                  body=loi.frame if loi.frame in robot.collision_body_names else None,
+                                  bodies=[b for b in (loi.frame, *loi.contact_links)
+                                          if b in robot.collision_body_names],
                                   track=(spec.human or name) if spec.track else None, contact=spec.contact)
     events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in s.events]
     hs = robot.module.half_sitting.base

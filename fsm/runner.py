@@ -10,6 +10,7 @@ scenario). The log and summary are written even when the run fails or is interru
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -142,6 +143,8 @@ class Runner:
             "min_self_collision_distance_m": None if math.isinf(self.min_self_distance) else self.min_self_distance,
             "min_base_height_m": None if math.isinf(self.min_base_height) else self.min_base_height,
             "max_base_tilt_deg": self.max_tilt_deg,
+            "qp_relaxed_ticks": ctx.stack.relaxed_ticks,
+            "qp_inexact_ticks": getattr(ctx.stack.solver, "inexact", 0),
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
             "timings": {k: stats(v) for k, v in t.items()},
@@ -197,9 +200,10 @@ class Runner:
             full = self.robot.full_model
             locked = set(self.robot.locked_joints)
             groups = {}
-            for name, link in self.ctx.links.items():
-                frame = self.robot.module.links_of_interest[self.loaded.scenario.links[name].robot_link or name].frame
-                members = {frame}
+            for name in self.ctx.links:
+                loi = self.robot.module.links_of_interest[self.loaded.scenario.links[name].robot_link or name]
+                frame = loi.frame
+                members = {frame, *loi.contact_links}
                 jid = full.frames[full.getFrameId(frame)].parentJoint
                 for child in range(1, full.njoints):
                     if full.names[child] in locked and jid in full.supports[child]:
@@ -224,7 +228,7 @@ class Runner:
             self.backend.connect(self.robot, self.ctx.scene, initial_configuration(self.robot, s), s.dt)
             result, reason = self._loop(wall0)
         except KeyboardInterrupt:
-            result, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+            result, reason = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         finally:
             wall = time.perf_counter() - wall0
             try:
@@ -245,6 +249,7 @@ class Runner:
         last_print = 0.0
         state_index = {n: i for i, n in enumerate(STATES)}
         machine.start()
+        signal.signal(signal.SIGTERM, _terminate)
         while True:
             t0 = time.perf_counter()
             measured = backend.read() if not ctx.on_lifter else None
@@ -320,8 +325,13 @@ class Runner:
             com=ctx.state.com.copy(), link_pos=positions, link_ref=refs,
             in_contact=np.array([ctx.links[n].contact is not None for n in names]),
             qp_normal_force=forces, sim_normal_force=sim_forces,
-            build_time=sol.build_time, solve_time=sol.solve_time,
+            build_time=sol.build_time, solve_time=sol.solve_time, relaxed=int(sol.relaxed),
         )
+
+
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM ends a run like Ctrl-C: the log and summary are still written."""
+    raise KeyboardInterrupt
 
 
 def run_scenario(loaded: LoadedScenario, options: RunOptions) -> RunResult:

@@ -66,8 +66,9 @@ surfaces:
 links_of_interest:
   right_foot: {frame: R_ANKLE_P_S, surface: RightSole}
   left_foot: {frame: L_ANKLE_P_S, surface: LeftSole}
-  right_hand: {frame: R_WRIST_Y_S, surface: RightHand}
-  left_hand: {frame: L_WRIST_Y_S, surface: LeftHand}
+  # a hand on its edge may also brush the wrist-roll drum against the support
+  right_hand: {frame: R_WRIST_Y_S, surface: RightHand, contact_links: [R_ELBOW_Y_S, R_WRIST_R_S]}
+  left_hand: {frame: L_WRIST_Y_S, surface: LeftHand, contact_links: [L_ELBOW_Y_S, L_WRIST_R_S]}
 
 # Links whose collision meshes get a convex hull for distance queries.
 collision_bodies: [PELVIS_S, WAIST_R_S, NECK_P_S, R_SHOULDER_Y_S, L_SHOULDER_Y_S, R_ELBOW_P_S, L_ELBOW_P_S,

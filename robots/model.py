@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+import coal
 import numpy as np
 import pinocchio as pin
 from mcret.errors import InputError, UnknownNameError
@@ -207,23 +208,34 @@ class RobotModel:
         self.surfaces[name] = Surface(name, spec.frame, int(fid), (spec.size[0], spec.size[1]), corners)
 
     def _build_hulls(self, source: pin.GeometryModel, bodies: list[str]) -> pin.GeometryModel:
+        """One convex hull per collision body: every mesh rigidly attached to the body's joint.
+
+        With locked joints (fingers) removed, their meshes are rigid parts of the parent body and are
+        merged into its hull, so the damper keeps whole hands, fingers included, away from obstacles.
+        """
         out = pin.GeometryModel()
-        by_link: dict[str, list[pin.GeometryObject]] = {}
+        by_joint: dict[int, list[pin.GeometryObject]] = {}
         for geom in source.geometryObjects:
-            by_link.setdefault(self.model.frames[geom.parentFrame].name, []).append(geom)
+            by_joint.setdefault(geom.parentJoint, []).append(geom)
+        links_with_mesh = sorted({self.model.frames[g.parentFrame].name for g in source.geometryObjects})
         for body in bodies:
-            if body not in by_link:
-                raise UnknownNameError("collision body (a link with a collision mesh)", body, sorted(by_link))
-            geoms = [g for g in by_link[body] if g.name.rsplit("_", 1)[0] == body] or by_link[body]
-            geom = geoms[0]
-            mesh = geom.geometry
-            if hasattr(mesh, "buildConvexHull"):
-                if any(abs(s - 1.0) > 1e-12 for s in geom.meshScale):
-                    raise InputError(f"collision mesh of {body} is scaled; scaled hulls are not supported")
-                mesh.buildConvexHull(True, "Qt")
-                shape = mesh.convex
-            else:
-                shape = geom.geometry
-            out.addGeometryObject(pin.GeometryObject(body, geom.parentJoint, geom.parentFrame,
-                                                     geom.placement, shape))
+            if body not in links_with_mesh:
+                raise UnknownNameError("collision body (a link with a collision mesh)", body, links_with_mesh)
+            fid = self.frame_id(body)
+            joint = self.model.frames[fid].parentJoint
+            points = []
+            for geom in by_joint[joint]:
+                mesh = geom.geometry
+                if not hasattr(mesh, "vertices"):
+                    raise InputError(f"collision geometry of {body} is not a mesh; only meshes are supported")
+                scale = np.asarray(geom.meshScale, dtype=float)
+                vertices = np.asarray(mesh.vertices(), dtype=float) * scale
+                points.append((geom.placement.rotation @ vertices.T).T + geom.placement.translation)
+            cloud = np.vstack(points)
+            bvh = coal.BVHModelOBBRSS()
+            bvh.beginModel(0, len(cloud))
+            bvh.addVertices(cloud)
+            bvh.endModel()
+            bvh.buildConvexHull(True, "Qt")
+            out.addGeometryObject(pin.GeometryObject(body, joint, fid, pin.SE3.Identity(), bvh.convex))
         return out

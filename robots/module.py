@@ -90,10 +90,18 @@ class SurfaceSpec(Strict):
 
 
 class LinkOfInterest(Strict):
-    """A link a scenario may track or put in contact, with the contact surface it uses."""
+    """A link a scenario may track or put in contact, with the contact surface it uses.
+
+    Attributes:
+        frame: the link's frame.
+        surface: its contact surface.
+        contact_links: robot links that may touch the environment while this link is in contact
+            (default: the link and the links of locked joints under it).
+    """
 
     frame: str
     surface: str
+    contact_links: list[str] = Field(default_factory=list)
 
 
 class CollisionPairSpec(Strict):

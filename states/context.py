@@ -34,7 +34,8 @@ class LinkRuntime:
         name: scenario name of the link.
         surface: the robot contact surface used by the link.
         frame_id: Pinocchio id of that surface frame.
-        body: the robot collision body of the link (for pairs with the environment), if any.
+        bodies: the robot collision bodies of the link and its contact links (damper pairs with the
+            surface's body are switched off while the link is placed on it or in contact).
         track: reference track name (None: not tracked).
         contact: environment surface the link is on (E1), or None (E2).
     """
@@ -42,7 +43,7 @@ class LinkRuntime:
     name: str
     surface: Surface
     frame_id: int
-    body: str | None
+    bodies: list[str]
     track: str | None
     contact: str | None = None
 
@@ -178,7 +179,7 @@ class Context:
 
     def set_pair_enabled(self, link: str, surface: str, enabled: bool) -> None:
         """Enable or disable the damper between a link's body and the body holding a surface."""
-        body = self.links[link].body
-        if self.collisions is None or body is None:
+        if self.collisions is None:
             return
-        self.collisions.set_enabled(body, self.surface(surface).body, enabled)
+        for body in self.links[link].bodies:
+            self.collisions.set_enabled(body, self.surface(surface).body, enabled)

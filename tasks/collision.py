@@ -6,7 +6,11 @@ Below the influence distance d_i the QP enforces (8):
 
     d̈ ≥ (1/Δt) (−ξ (d − d_s)/(d_i − d_s) − ḋ)
 
-so that the approach speed after one tick is at most ξ (d − d_s)/(d_i − d_s).
+so that the approach speed after one tick is at most ξ (d − d_s)/(d_i − d_s). A pair that enters its
+influence distance faster than ξ would demand an impossible one-tick deceleration; as in mc_rtc's
+automatic damping, ξ is then raised at activation to the current approach speed (times 1.05), so the
+constraint starts satisfied and brakes the approach over the remaining distance. It returns to the
+configured ξ when the pair leaves the influence distance.
 
 A robot hull approaching a flat environment box face-to-face has no unique witness point: it jumps
 between hull corners from tick to tick, and constraining only one lets the others rotate through the
@@ -107,6 +111,8 @@ class CollisionAvoidance:
         self.d_i = np.array([p.d_i for p in self.pairs])
         self.d_s = np.array([p.d_s for p in self.pairs])
         self.xi = np.array([p.xi for p in self.pairs])
+        self.xi_active = self.xi.copy()
+        self._active = np.zeros(len(self.pairs), dtype=bool)
         self._distances = np.zeros(len(self.pairs))
         self._results: list = []
         self._readings: dict[int, PairReading] = {}
@@ -205,21 +211,31 @@ class CollisionAvoidance:
         for k, (j1, j2) in enumerate(self._joints):
             count = self.box_points + 1 if k in self._box_pairs else 1
             if not self.enabled[k] or self._distances[k] >= self.d_i[k]:
+                self._active[k] = False
+                self.xi_active[k] = self.xi[k]
                 row += count
                 continue
-            candidates = [self.reading(k)]
-            if k in self._box_pairs:
-                candidates += self._box_vertex_readings(state, k)
+            witness = self.reading(k)
+            candidates: list[PairReading | None] = [witness]
+            if k in self._box_pairs:  # vertex rows, less those that repeat the witness row
+                candidates += [None if np.linalg.norm(c.point1 - witness.point1) < 1e-3 else c
+                               for c in self._box_vertex_readings(state, k)]
+            points = []
             for r, cand in enumerate(candidates):
-                if cand.distance >= self.d_i[k]:
+                if cand is None or cand.distance >= self.d_i[k]:
                     continue
                 J1, v1, a1 = self._point(state, j1, cand.point1)
                 J2, v2, a2 = self._point(state, j2, cand.point2)
                 n = cand.normal
-                Jd[row + r] = n @ (J2 - J1)
-                d_dot = n @ (v2 - v1)
-                ratio = (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
-                lower[row + r] = (-self.xi[k] * ratio - d_dot) / dt - n @ (a2 - a1)
+                points.append((r, n @ (J2 - J1), float(n @ (v2 - v1)), float(n @ (a2 - a1)),
+                               (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])))
+            if not self._active[k]:  # just activated: automatic damping from the approach speed
+                self._active[k] = True
+                needed = [-d_dot / ratio for _, _, d_dot, _, ratio in points if ratio > 1e-6 and d_dot < 0]
+                self.xi_active[k] = max([self.xi[k], *(1.05 * x for x in needed)])
+            for r, J, d_dot, drift, ratio in points:
+                Jd[row + r] = J
+                lower[row + r] = (-self.xi_active[k] * ratio - d_dot) / dt - drift
             row += count
         return Jd, lower
 

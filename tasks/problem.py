@@ -84,6 +84,7 @@ class Solution:
         build_time: time spent assembling the QP [s].
         solve_time: time spent in the solver [s].
         iterations: solver iterations.
+        relaxed: the collision rows needed slack this tick (see ``TaskStack``).
     """
 
     qdd: np.ndarray
@@ -94,3 +95,4 @@ class Solution:
     build_time: float = 0.0
     solve_time: float = 0.0
     iterations: int = 0
+    relaxed: bool = False

@@ -37,11 +37,13 @@ class ProxsuiteSolver:
     Args:
         eps_abs: absolute primal/dual tolerance.
         max_iter: iteration cap.
+        accept_dual: at the iteration cap, a primal-feasible point (residual ≤ 10·eps_abs) whose dual
+            residual is below this is accepted as an inexact optimum (counted in ``inexact``).
     """
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-7, max_iter: int = 1000) -> None:
+    def __init__(self, eps_abs: float = 1e-7, max_iter: int = 200, accept_dual: float = 1e-3) -> None:
         import proxsuite
 
         self._proxsuite = proxsuite
@@ -50,6 +52,7 @@ class ProxsuiteSolver:
         self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
         self.iterations = 0
+        self.inexact = 0
 
     def reset(self) -> None:
         """Forget the warm start."""
@@ -71,7 +74,7 @@ class ProxsuiteSolver:
             qp.settings.eps_abs = self.eps_abs
             qp.settings.eps_rel = 0.0
             qp.settings.max_iter = self.max_iter
-            qp.settings.max_iter_in = 200
+            qp.settings.max_iter_in = 100
             qp.settings.verbose = False
             qp.settings.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
             qp.init(problem.H, problem.g, A, b, C, lo, up, lb, ub)
@@ -86,6 +89,10 @@ class ProxsuiteSolver:
         info = qp.results.info
         self.iterations = int(info.iter)
         x = np.array(qp.results.x)
+        if (info.status == px.QPSolverOutput.PROXQP_MAX_ITER_REACHED and np.all(np.isfinite(x))
+                and info.pri_res <= 10 * self.eps_abs and info.dua_res <= self.accept_dual):
+            self.inexact += 1
+            return x
         if info.status != px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
             self.reset()
             raise QPError(f"proxsuite: {info.status.name} after {info.iter} iterations "

@@ -11,6 +11,11 @@ Dynamic formulations:
   u = M_a q̈ + N_a − (J_Cᵀ Λ f)_a is recovered from the actuated rows and (5) becomes rows on (q̈, f).
 - ``full``: x = (q̈, u, f) with all nv rows of (2) as equalities and (5) as box bounds.
 
+Collision rows (8) are hard. Where they conflict with the torque or joint limits (the QP is infeasible),
+the tick is solved again with a non-negative slack on each collision row, weighted ``slack_weight`` in
+the cost: the smallest violation of the damper that the limits allow. Such ticks are counted
+(``relaxed_ticks``) and flagged in the solution, so a run reports them.
+
 The non-sliding constraint (3) is used in the velocity-stabilised form
 ``J_C q̈ + J̇_C q̇ = −γ J_C q̇`` with γ = 1/Δt by default, which removes any measured contact velocity in one
 control period instead of letting it drift.
@@ -30,7 +35,7 @@ from mcret.tasks.collision import CollisionAvoidance
 from mcret.tasks.contact import Contact
 from mcret.tasks.limits import joint_acceleration_bounds
 from mcret.tasks.problem import QPProblem, Solution, VariableLayout
-from mcret.tasks.solver import ProxsuiteSolver, QpsolversSolver, make_solver
+from mcret.tasks.solver import ProxsuiteSolver, QPError, QpsolversSolver, make_solver
 
 Mode = Literal["kinematic", "dynamic"]
 T = TypeVar("T", bound=Task)
@@ -48,12 +53,13 @@ class TaskStack:
         contact_gain: γ of the stabilised contact constraint [1/s] (default 1/Δt).
         qdd_regularization: weight of ‖q̈‖² added to the cost.
         force_regularization: weight of ‖f‖² added to the cost [1/N²].
+        slack_weight: weight of the collision-row slacks of a relaxed tick.
     """
 
     def __init__(self, robot: RobotModel, *, dt: float = 0.005, mode: Mode = "kinematic",
                  formulation: Literal["reduced", "full"] = "reduced", solver: str = "proxsuite",
                  contact_gain: float | None = None, qdd_regularization: float = 1e-6,
-                 force_regularization: float = 1e-5) -> None:
+                 force_regularization: float = 1e-5, slack_weight: float = 1e8) -> None:
         if dt <= 0:
             raise ValueError("dt must be > 0")
         self.robot = robot
@@ -64,6 +70,9 @@ class TaskStack:
         self.contact_gain = 1.0 / dt if contact_gain is None else contact_gain
         self.qdd_regularization = qdd_regularization
         self.force_regularization = force_regularization
+        self.slack_weight = slack_weight
+        self.relaxed_ticks = 0
+        self._relaxed_solver: ProxsuiteSolver | QpsolversSolver = make_solver(solver)
         self.fixed_base = False
         self.tasks: dict[str, Task] = {}
         self.contacts: dict[str, Contact] = {}
@@ -221,7 +230,16 @@ class TaskStack:
         t0 = time.perf_counter()
         problem = self.build(state)
         t1 = time.perf_counter()
-        x = self.solver.solve(problem)
+        relaxed = False
+        try:
+            x = self.solver.solve(problem)
+        except QPError:
+            n_coll = len(self.collisions) if self.collisions is not None else 0
+            if not n_coll:
+                raise
+            x = self._relaxed_solver.solve(relaxed_problem(problem, n_coll, self.slack_weight))[: problem.shape[0]]
+            relaxed = True
+            self.relaxed_ticks += 1
         t2 = time.perf_counter()
         self.last_problem = problem
         layout = problem.layout
@@ -251,4 +269,22 @@ class TaskStack:
                 else:
                     c.release_ticks_left -= 1
         return Solution(qdd.copy(), tau, forces, wrenches, x, build_time=t1 - t0, solve_time=t2 - t1,
-                        iterations=self.solver.iterations)
+                        iterations=self.solver.iterations, relaxed=relaxed)
+
+
+def relaxed_problem(problem: QPProblem, n_coll: int, weight: float) -> QPProblem:
+    """The problem with a slack s ≥ 0 on each of its last ``n_coll`` inequality rows, cost weight·‖s‖²."""
+    n, n_eq, n_in = problem.shape
+    m = n + n_coll
+    H = np.zeros((m, m))
+    H[:n, :n] = problem.H
+    H[np.arange(n, m), np.arange(n, m)] = weight
+    A = np.zeros((n_eq, m))
+    A[:, :n] = problem.A
+    C = np.zeros((n_in, m))
+    C[:, :n] = problem.C
+    C[n_in - n_coll:, n:] = np.eye(n_coll)
+    lb = np.concatenate([problem.lb, np.zeros(n_coll)])
+    ub = np.concatenate([problem.ub, np.full(n_coll, np.inf)])
+    return QPProblem(H, np.concatenate([problem.g, np.zeros(n_coll)]), A, problem.b, C, problem.l, problem.u,
+                     lb, ub, problem.layout, problem.mode, problem.JtW)

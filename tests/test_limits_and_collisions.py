@@ -80,10 +80,10 @@ def test_hand_driven_into_the_torso_stays_at_the_security_distance(robot: RobotM
 
 
 def test_hand_driven_into_a_table_stays_at_the_security_distance(robot: RobotModel) -> None:
-    # top at z = 0.65 m, 9 cm below the hand, which starts above the table (x in [0.12, 0.16] m)
-    table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.625))
+    # top at z = 0.50 m, 15 cm below the hanging fingertips; the hand starts above the table
+    table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.475))
     pair = CollisionPairSpec(body1="R_WRIST_Y_S", body2="table", d_i=0.08, d_s=0.02, xi=0.5)
-    target = np.array([0.35, -0.30, 0.50])  # 15 cm into the table
+    target = np.array([0.35, -0.30, 0.35])  # 15 cm into the table
 
     def check(state: RobotState) -> float:
         return _independent_distance(robot, state, "R_WRIST_Y_S", table.shape, table.placement)
@@ -114,7 +114,7 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
             continue
         Jd, _ = ca.rows(state, DT)
         direction = rng.standard_normal(robot.nv)
-        eps = 1e-6
+        eps = 1e-5  # coal's GJK works to ~1e-8 m: a smaller step would difference its noise
         plus, minus = RobotState(robot), RobotState(robot)
         plus.update(pin.integrate(robot.model, state.q, eps * direction), state.v)
         minus.update(pin.integrate(robot.model, state.q, -eps * direction), state.v)
