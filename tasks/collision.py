@@ -50,12 +50,13 @@ class EnvironmentBody:
 
 @dataclass
 class PairReading:
-    """Distance state of one pair at the current tick (world frame)."""
+    """Distance state of one pair (or of one hull vertex of a box pair) at the current tick (world frame)."""
 
     distance: float
     point1: np.ndarray
     point2: np.ndarray
     normal: np.ndarray
+    vertex: int = -1
 
 
 class CollisionAvoidance:
@@ -170,19 +171,25 @@ class CollisionAvoidance:
         acc = a_o + cross(alpha, r) + cross(w, cross(w, r))
         return J, vel, acc
 
-    def _box_vertex_readings(self, state: RobotState, k: int) -> list[PairReading]:
-        """The ``box_points`` hull vertices nearest the box of pair k, as (vertex, box point) readings."""
+    def vertex_distances(self, state: RobotState, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(world vertices, box-frame vertices, signed distances [m]) of box pair k's hull vertices."""
         verts, box_pose, half, jid = self._box_pairs[k]
         oMi = state.data.oMi[jid]
         world = (oMi.rotation @ verts.T).T + oMi.translation
         local = (world - box_pose.translation) @ box_pose.rotation
-        clamped = np.clip(local, -half, half)
-        gap = local - clamped
+        gap = local - np.clip(local, -half, half)
         dist = np.linalg.norm(gap, axis=1)
         inside = dist < 1e-12
         if inside.any():  # penetrating vertices: depth to the nearest face, negative
-            depth = half - np.abs(local[inside])
-            dist[inside] = -depth.min(axis=1)
+            dist[inside] = -(half - np.abs(local[inside])).min(axis=1)
+        return world, local, dist
+
+    def _box_vertex_readings(self, state: RobotState, k: int) -> list[PairReading]:
+        """The ``box_points`` hull vertices nearest the box of pair k, as (vertex, box point) readings."""
+        _, box_pose, half, _ = self._box_pairs[k]
+        world, local, dist = self.vertex_distances(state, k)
+        clamped = np.clip(local, -half, half)
+        gap = local - clamped
         order = _spread_selection(world, dist, self.box_points)
         out = []
         for i in order:
@@ -196,7 +203,7 @@ class CollisionAvoidance:
                 point2 = local[i].copy()
                 point2[axis] = n_local[axis] * half[axis]
             out.append(PairReading(float(dist[i]), world[i], box_pose.rotation @ point2 + box_pose.translation,
-                                   box_pose.rotation @ n_local))
+                                   box_pose.rotation @ n_local, int(i)))
         return out
 
     def rows(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:

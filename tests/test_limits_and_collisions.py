@@ -100,25 +100,28 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
     pairs = [CollisionPairSpec(body1="R_WRIST_Y_S", body2="WAIST_R_S", d_i=5.0, d_s=0.0),
              CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S", d_i=5.0, d_s=0.0),
              CollisionPairSpec(body1="L_WRIST_Y_S", body2="table", d_i=5.0, d_s=0.0)]
-    ca = CollisionAvoidance(robot, pairs, [table], box_points=1)  # rows: 2 hull pairs, box witness + vertex
-    checked = 0
-
-    def distances(state: RobotState) -> np.ndarray:
-        ca.update(state)
-        return np.array([*ca.distances(), ca._box_vertex_readings(state, 2)[0].distance])
-
+    ca = CollisionAvoidance(robot, pairs, [table], box_points=4)  # rows: 2 hull pairs, box witness + 4 vertices
+    checked_vertices = 0
+    eps = 1e-5  # coal's GJK works to ~1e-8 m: a smaller step would difference its noise
     for _ in range(6):
         state = random_state(robot, rng)
-        d0 = distances(state)
-        if np.any(d0 < 0.01):
+        ca.update(state)
+        if np.any(ca.distances() < 0.01):
             continue
         Jd, _ = ca.rows(state, DT)
+        vertices = [r.vertex for r in ca._box_vertex_readings(state, 2)]
         direction = rng.standard_normal(robot.nv)
-        eps = 1e-5  # coal's GJK works to ~1e-8 m: a smaller step would difference its noise
         plus, minus = RobotState(robot), RobotState(robot)
         plus.update(pin.integrate(robot.model, state.q, eps * direction), state.v)
         minus.update(pin.integrate(robot.model, state.q, -eps * direction), state.v)
-        fd = (distances(plus) - distances(minus)) / (2 * eps)
-        np.testing.assert_allclose(Jd @ direction, fd, atol=1e-4, rtol=1e-3)
-        checked += 1
-    assert checked >= 3
+        ca.update(plus)
+        dp, vp = ca.distances(), ca.vertex_distances(plus, 2)[2]
+        ca.update(minus)
+        dm, vm = ca.distances(), ca.vertex_distances(minus, 2)[2]
+        np.testing.assert_allclose(Jd[:3] @ direction, (dp - dm) / (2 * eps), atol=1e-4, rtol=1e-3)
+        for row, vertex in zip(Jd[3:], vertices, strict=True):
+            if np.any(row):  # rows repeating the witness row are left empty
+                np.testing.assert_allclose(row @ direction, (vp[vertex] - vm[vertex]) / (2 * eps), atol=1e-4,
+                                           rtol=1e-3)
+                checked_vertices += 1
+    assert checked_vertices >= 4
