@@ -13,6 +13,7 @@ from mcret.fsm.scenario import Gain, Scenario
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
+from mcret.states.base import State
 from mcret.states.context import (
     ContactEvent,
     Context,
@@ -60,8 +61,8 @@ def initial_configuration(robot: RobotModel, scenario: Scenario) -> np.ndarray:
     return q
 
 
-def build_controller(loaded: LoadedScenario, robot: RobotModel,
-                     references: References | None = None) -> Controller:
+def build_controller(loaded: LoadedScenario, robot: RobotModel, references: References | None = None,
+                     overrides: dict[str, State] | None = None) -> Controller:
     """Build the context and the machine of a scenario (no backend involved)."""
     s = loaded.scenario
     if s.torque_limits:
@@ -100,4 +101,4 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel,
                   collisions=collisions, nominal_base=nominal)
     q0 = initial_configuration(robot, s)
     state.update(q0, np.zeros(robot.nv))
-    return Controller(loaded, robot, ctx, RetargetingMachine(ctx))
+    return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides))

@@ -56,10 +56,14 @@ class RetargetingMachine:
 
     state: str  # set by transitions
 
-    def __init__(self, ctx: Context) -> None:
+    def __init__(self, ctx: Context, overrides: dict[str, State] | None = None) -> None:
         self.ctx = ctx
         self.states: dict[str, State] = {s.name: s for s in (Init(), Track(), Stabilize(), Release(), Done(),
                                                                Failed())}
+        for name, state in (overrides or {}).items():
+            if name not in self.states:
+                raise ValueError(f"no state {name!r} to override; states: {', '.join(self.states)}")
+            self.states[name] = state
         self.history: list[str] = []
         actions: dict[str, Callable[[], None]] = {
             "start_clock": self._start_clock, "add_contact": self._add_contact,

@@ -1,0 +1,52 @@
+"""Build small scenario files for tests (the tests make their own files)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import yaml
+
+from mcret.robots import RobotState, load_robot
+
+BASE = {
+    "robot": "jvrc1",
+    "backend": {"type": "kinematic"},
+    "environment": {
+        "floor": {"type": "plane", "surface": "ground"},
+        "table": {"type": "box", "size": [0.5, 1.0, 0.04], "pose": {"xyz": [0.53, 0.0, 0.70]},
+                  "surfaces": [{"name": "table_top", "face": "+z"}]},
+    },
+    "links": {
+        "right_foot": {"contact": "ground", "track": False},
+        "left_foot": {"contact": "ground", "track": False},
+        "right_hand": {},
+        "left_hand": {},
+    },
+    "init": {"start": "half_sitting", "settle": 0.0, "lift": 0.0},
+    "stabilize": {"t_epsilon": 1.0, "handoff": 0.0},
+}
+
+
+def rest_positions() -> dict[str, list[float]]:
+    """World positions of the hand surfaces at half-sitting."""
+    robot = load_robot("jvrc1")
+    state = RobotState(robot)
+    return {name: [round(float(x), 6) for x in state.frame_pose(robot.surface(surface).frame_id).translation]
+            for name, surface in (("right_hand", "RightHand"), ("left_hand", "LeftHand"))}
+
+
+def scenario_dict(events: list[dict], end: float = 10.0, **overrides: object) -> dict:
+    """A scenario with hands resting at half-sitting (keyframes) and the given events."""
+    rest = rest_positions()
+    data = {**BASE, "motion": {"type": "keyframes", "end": end,
+                               "links": {n: [{"t": 0.0, "xyz": p}] for n, p in rest.items()}},
+            "events": events}
+    data.update(overrides)
+    return data
+
+
+def write(tmp_path: Path, data: dict, name: str = "scenario.yaml") -> Path:
+    """Write a scenario dict as YAML and return its path."""
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
