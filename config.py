@@ -102,8 +102,12 @@ def load_document(path: str | Path) -> Document:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
-        where = f"{mark.line + 1}:{mark.column + 1}" if mark is not None else "?"
-        raise InputError(f"{p}:{where}: invalid YAML: {exc.problem}") from None
+        where = f"{mark.line + 1}:{mark.column + 1}" if mark is not None else "1:1"
+        context = ""
+        if exc.context and exc.context_mark is not None:
+            cm = exc.context_mark
+            context = f" ({exc.context} started at {cm.line + 1}:{cm.column + 1})"
+        raise InputError(f"{p}:{where}: invalid YAML: {exc.problem}{context}") from None
     if node is None:
         raise InputError(f"{p}:1:1: the file is empty")
     builder = _Builder()
@@ -166,11 +170,26 @@ def format_location(loc: Loc) -> str:
     return out or "<root>"
 
 
+def _data_path(data: Any, loc: tuple[Any, ...]) -> Loc:
+    """``loc`` without the parts pydantic adds that are not in the data (tagged-union and type tags)."""
+    out: list[str | int] = []
+    current = data
+    for i, part in enumerate(loc):
+        in_dict = isinstance(current, dict) and part in current
+        in_list = isinstance(current, list) and isinstance(part, int) and part < len(current)
+        if in_dict or in_list:
+            out.append(part)
+            current = current[part]
+        elif i == len(loc) - 1:
+            out.append(part)  # a missing or unknown key: keep it, it is the subject of the message
+    return tuple(out)
+
+
 def validation_messages(doc: Document, model: type[BaseModel], exc: ValidationError) -> list[str]:
     """One ``file:line:col: path: message`` string per pydantic error."""
     messages: list[str] = []
     for err in exc.errors(include_url=False):
-        loc: Loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and ("[" in p or "-" in p)))
+        loc = _data_path(doc.data, tuple(err["loc"]))
         kind = err["type"]
         msg = err["msg"]
         if kind == "extra_forbidden":

@@ -16,13 +16,12 @@ from __future__ import annotations
 
 import os
 import sys
-from contextlib import contextmanager
 from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-
 from mcret.backends.base import BackendState, Command, ContactReading
 from mcret.backends.urdf import simulator_urdf
 from mcret.errors import InputError

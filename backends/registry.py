@@ -34,13 +34,13 @@ def backend_factory(name: str) -> Callable[..., Any]:
     for ep in entry_points(group=GROUP):
         if ep.name == name:
             try:
-                return ep.load()  # type: ignore[no-any-return]
+                return ep.load()
             except Exception as exc:  # a broken plugin is the user's input problem, not a crash
                 raise InputError(f"backend {name!r} ({ep.value}) failed to load: {exc}") from None
     module_name, attr = found[name].split(":")
     import importlib
 
-    return getattr(importlib.import_module(module_name), attr)  # type: ignore[no-any-return]
+    return getattr(importlib.import_module(module_name), attr)
 
 
 def make_backend(name: str, **options: Any) -> Any:

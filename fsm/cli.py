@@ -48,7 +48,8 @@ def _run(args: argparse.Namespace) -> int:
     result = run_scenario(loaded, options)
     s = result.summary
     print(f"{s['scenario']}: {s['result']}" + (f" — {s['reason']}" if s.get("reason") else ""))
-    print(f"  events executed {len(s['events_executed'])}/{s['events_expected']}, states {' → '.join(s['states_visited'])}")
+    print(f"  events executed {len(s['events_executed'])}/{s['events_expected']}, "
+          f"states {' → '.join(s['states_visited'])}")
     tick = s["timings"].get("tick", {})
     if tick:
         print(f"  control time {s['control_time_s']:.2f} s in {s['wall_time_s']:.2f} s wall: real-time factor "

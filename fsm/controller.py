@@ -6,7 +6,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
 from mcret.fsm.scenario import Gain, Scenario
@@ -77,8 +76,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     elif isinstance(s.self_collisions, list):
         pairs += [CollisionPairSpec(**p.model_dump()) for p in s.self_collisions]
     pairs += [CollisionPairSpec(**p.model_dump()) for p in s.collisions]
-    env_bodies = [box(b.name, tuple(b.size), tuple(b.pose.translation),  # type: ignore[arg-type]
-                      tuple(pin.rpy.matrixToRpy(b.pose.rotation))) for b in scene.boxes]  # type: ignore[arg-type]
+    env_bodies = [box(b.name, tuple(b.size), tuple(b.pose.translation),
+                      tuple(pin.rpy.matrixToRpy(b.pose.rotation))) for b in scene.boxes]
     collisions = CollisionAvoidance(robot, pairs, env_bodies) if pairs else None
     stack.set_collisions(collisions)
     links: dict[str, LinkRuntime] = {}

@@ -96,10 +96,17 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
             add(("links", lname, "contact"), f"unknown environment surface {link.contact!r}",
                 near=[link.contact], among=list(surfaces))
     if not any(link.contact for link in s.links.values()):
-        add(("links",), "no link is in contact at the start: at least one link needs `contact:` (E1)")
+        add(("links",), "no link is in contact at the start: at least one link needs `contact:` (E1)", key=True)
     # motion tracks
     motion = s.motion
     if isinstance(motion, KeyframeMotion):
+        for track, frames in motion.links.items():
+            if not frames:
+                add(("motion", "links", track), "a keyframe track needs at least one waypoint")
+            for i in range(1, len(frames)):
+                if frames[i].t <= frames[i - 1].t:
+                    add(("motion", "links", track, i, "t"), f"waypoint times must increase strictly: t = "
+                        f"{frames[i].t} after t = {frames[i - 1].t}")
         for track in motion.links:
             if track not in s.links and track not in {lk.human for lk in s.links.values()}:
                 add(("motion", "links", track), f"keyframe track {track!r} drives no link of interest",
@@ -109,7 +116,8 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
             if link.track and track not in motion.links:
                 add(("links", lname), f"link {lname!r} is tracked but the motion has no track {track!r}",
                     key=True, near=[track], among=list(motion.links))
-        end = motion.end if motion.end is not None else max(k[-1].t for k in motion.links.values())
+        end = motion.end if motion.end is not None else max((k[-1].t for k in motion.links.values() if k),
+                                                             default=0.0)
     else:  # pragma: no cover - other motion types come with the motion readers
         end = float("inf")
     # events: time order, link / surface exist, enter only when free, leave only when in contact

@@ -36,8 +36,9 @@ class RunLog:
 
     def save(self, path: Path) -> None:
         """Write the log as ``.npz`` with the name lists alongside."""
-        np.savez_compressed(path, link_names=np.array(self.link_names), state_names=np.array(self.state_names),
-                            **self.arrays())
+        arrays: dict[str, np.ndarray] = {"link_names": np.array(self.link_names),
+                                         "state_names": np.array(self.state_names), **self.arrays()}
+        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
 
 
 def write_json(path: Path, data: dict[str, object]) -> None:

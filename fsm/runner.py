@@ -21,7 +21,6 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import yaml
-
 from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
 from mcret.errors import EXIT_OK, EXIT_RUN_FAILED
@@ -67,7 +66,7 @@ def _backend(loaded: LoadedScenario, options: RunOptions) -> Backend:
         opts = {"gui": options.gui}
     else:
         opts = {}
-    return make_backend(name, **opts)  # type: ignore[no-any-return]
+    return make_backend(name, **opts)
 
 
 def _run_folder(loaded: LoadedScenario, options: RunOptions) -> Path:
@@ -137,7 +136,8 @@ class Runner:
             "final_state": self.machine.state, "states_visited": self.machine.history,
             "events_expected": len(expected), "events_executed": ctx.executed,
             "all_events_executed": len(ctx.executed) == len(expected) and all(
-                x["link"] == e["link"] and x["type"] == e["type"] for x, e in zip(ctx.executed, expected, strict=False)),
+                x["link"] == e["link"] and x["type"] == e["type"]
+                for x, e in zip(ctx.executed, expected, strict=False)),
             "fall": bool(reason is not None and reason.startswith("fall")),
             "unwanted_contacts": self.unwanted[:20], "unwanted_contact_count": len(self.unwanted),
             "min_self_collision_distance_m": None if math.isinf(self.min_self_distance) else self.min_self_distance,

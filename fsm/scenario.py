@@ -115,16 +115,7 @@ class KeyframeMotion(Strict):
     links: dict[str, list[Keyframe]]
     end: float | None = Field(None, gt=0, description="end of motion [s]; default: the last waypoint")
 
-    @field_validator("links")
-    @classmethod
-    def _ordered(cls, links: dict[str, list[Keyframe]]) -> dict[str, list[Keyframe]]:
-        for name, frames in links.items():
-            if not frames:
-                raise ValueError(f"{name}: at least one waypoint is needed")
-            times = [k.t for k in frames]
-            if any(b <= a for a, b in zip(times, times[1:], strict=False)):
-                raise ValueError(f"{name}: waypoint times must increase strictly, got {times}")
-        return links
+    # waypoint order is checked at load (fsm.loader), where each waypoint's line is known
 
 
 MotionSpec = Annotated[KeyframeMotion, Field(discriminator="type")]

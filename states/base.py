@@ -7,7 +7,6 @@ A state leaves no task behind: everything it adds through :meth:`State.add_task`
 from __future__ import annotations
 
 import numpy as np
-
 from mcret.states.context import Context, GainSet
 from mcret.tasks.base import Task
 from mcret.tasks.link import ContactNormalTask, PositionTask
@@ -89,7 +88,8 @@ class TrackingState(State):
                 v, a = np.zeros(3), np.zeros(3)
             task.set_target(p, v, a)
         for name in list(self.lift_normals):  # lifted off far enough: the link may turn freely again
-            height = ctx.surface(ctx.lifting[name]).height_of(ctx.state.frame_pose(ctx.links[name].frame_id).translation)
+            here = ctx.state.frame_pose(ctx.links[name].frame_id).translation
+            height = ctx.surface(ctx.lifting[name]).height_of(here)
             if height > LIFT_OFF:
                 ctx.stack.remove_task(self.lift_normals.pop(name).name)
                 self._added.remove(f"{name}/lift_normal")

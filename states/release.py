@@ -22,7 +22,7 @@ class Release(TrackingState):
 
     def start(self, ctx: Context) -> None:
         """Track the other free links."""
-        self.link = ctx.executed[-1]["link"] if ctx.executed else ""  # type: ignore[assignment]
+        self.link = str(ctx.executed[-1]["link"]) if ctx.executed else ""
         self.start_tracking(ctx, skip=(self.link,))
 
     def run(self, ctx: Context) -> str | None:

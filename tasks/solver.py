@@ -49,6 +49,7 @@ class ProxsuiteSolver:
         self._proxsuite = proxsuite
         self.eps_abs = eps_abs
         self.max_iter = max_iter
+        self.accept_dual = accept_dual
         self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
         self.iterations = 0

@@ -5,7 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
-
 from mcret.robots import RobotState, load_robot
 
 BASE = {

@@ -6,14 +6,15 @@ Stabilize state that reports "positioned" a set number of ticks after the clock 
 
 from __future__ import annotations
 
-import pytest
-from scenario_factory import scenario_dict, write
+import itertools
 
+import pytest
 from mcret.fsm.controller import build_controller
 from mcret.fsm.loader import load_scenario
 from mcret.robots import load_robot
 from mcret.states.context import Context
 from mcret.states.stabilize import Stabilize
+from scenario_factory import scenario_dict, write
 
 PAUSE_TICKS = 7
 DT = 0.005
@@ -110,12 +111,12 @@ def test_machine_follows_algorithm_1(tmp_path, case):
     assert {t for _, t, p in trace if p} <= enter_times
     # time never runs backwards and never passes t_j of an enter before its contact exists
     clock = [t for _, t, _ in trace]
-    assert all(b >= a - 1e-12 for a, b in zip(clock, clock[1:], strict=False))
+    assert all(b >= a - 1e-12 for a, b in itertools.pairwise(clock))
 
 
 def test_leave_happens_at_t_j(tmp_path):
     events = [ev("right_hand", 2.0, "enter"), ev("right_hand", 4.0, "leave")]
-    ctx, machine, trace, _, _ = run_machine(tmp_path, events, 5.0)
+    _, _, trace, _, _ = run_machine(tmp_path, events, 5.0)
     first_release = next(t for state, t, _ in trace if state == "Release")
     assert 4.0 - 1e-9 <= first_release <= 4.0 + DT + 1e-9
 

@@ -1,0 +1,102 @@
+"""End-to-end runs through the CLI: the table scenario on PyBullet, and the kinematic backend."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from mcret.backends.registry import available_backends, make_backend
+from mcret.errors import UnknownNameError
+from mcret.fsm.cli import main
+from mcret.robots import RobotModel
+from mcret.scene import Scene
+from scenario_factory import scenario_dict, write
+
+TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
+
+
+def _summary(folder: Path) -> dict:
+    return json.loads((folder / "summary.json").read_text())
+
+
+def test_table_scenario_on_pybullet(tmp_path: Path) -> None:
+    """Acceptance: all 6 events in order, no fall, no self-collision, no unwanted robot–table contact."""
+    code = main(["run", str(TABLE), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["result"] == "success" and s["backend"] == "pybullet"
+    assert s["all_events_executed"] and len(s["events_executed"]) == 6
+    assert [(e["link"], e["type"]) for e in s["events_executed"]] == [
+        ("right_hand", "enter"), ("right_hand", "leave"), ("right_hand", "enter"), ("left_hand", "enter"),
+        ("left_hand", "leave"), ("right_hand", "leave")]
+    assert not s["fall"] and s["unwanted_contact_count"] == 0
+    assert s["min_self_collision_distance_m"] > 0
+    log = np.load(tmp_path / "run" / "log.npz")
+    assert len(log["time"]) == s["ticks"]
+    # the simulator carried the robot: feet forces sum to its weight while standing still at the end
+    weight = 62.4 * 9.81
+    assert abs(log["sim_normal_force"][-1].sum() - weight) < 0.1 * weight
+    for e in s["events_executed"]:
+        if e["type"] == "enter":
+            assert e["placement_error_m"] <= 0.005 and e["placement_angle_deg"] <= 3.0
+
+
+def test_kinematic_backend_run_and_run_folder(tmp_path: Path) -> None:
+    events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
+    data = scenario_dict(events, end=2.0)
+    rest = data["motion"]["links"]["right_hand"][0]["xyz"]
+    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": rest}, {"t": 1.0, "xyz": [0.38, -0.22, 0.78]},
+                                             {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
+    data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
+    path = write(tmp_path, data)
+    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["backend"] == "kinematic" and s["all_events_executed"]
+    assert (tmp_path / "run" / "scenario.yaml").is_file()
+
+
+def test_failed_run_writes_its_reason(tmp_path: Path) -> None:
+    """An unreachable contact: the run fails (exit 1) and the folder says why."""
+    events = [{"link": "right_hand", "surface": "table_top", "t": 0.5, "type": "enter"}]
+    data = scenario_dict(events, end=1.0, stabilize={"t_epsilon": 0.3, "completion": {"timeout": 0.2}})
+    data["environment"]["table"]["pose"] = {"xyz": [2.0, 0.0, 0.70]}  # far out of reach
+    code = main(["run", str(write(tmp_path, data)), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 1
+    assert s["result"] == "failed" and "not positioned" in s["reason"]
+    assert (tmp_path / "run" / "log.npz").is_file()
+
+
+def test_pybullet_state_round_trip_and_mass(robot: RobotModel) -> None:
+    """Pinocchio ↔ PyBullet conversion of q and v (base frame conventions) is exact; masses agree."""
+    scene = Scene()
+    scene.add_plane("floor", 0.0, 0.8, "ground")
+    backend = make_backend("pybullet")
+    backend.connect(robot, scene, robot.half_sitting(), 0.005)
+    try:
+        rng = np.random.default_rng(1)
+        q = robot.half_sitting()
+        q[:3] = [0.1, 0.2, 1.5]
+        q[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(np.array([0.1, -0.2, 0.3]))).coeffs()
+        q[7:] += 0.1 * rng.standard_normal(robot.na)
+        v = rng.standard_normal(robot.nv)
+        backend.hold(q, v)
+        state = backend.read()
+        np.testing.assert_allclose(state.q, q, atol=1e-12)
+        np.testing.assert_allclose(state.v, v, atol=1e-12)
+        p = backend.p
+        mass = sum(p.getDynamicsInfo(backend.body, i, physicsClientId=backend.client)[0]
+                   for i in range(-1, p.getNumJoints(backend.body, physicsClientId=backend.client)))
+        assert mass == pytest.approx(robot.mass, abs=1e-3)
+    finally:
+        backend.close()
+
+
+def test_backend_registry() -> None:
+    assert {"kinematic", "pybullet"} <= set(available_backends())
+    with pytest.raises(UnknownNameError, match="closest valid names: pybullet"):
+        make_backend("pybulet")
