@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import platform
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -57,17 +58,13 @@ class Timings:
         return out
 
 
-def _run(robot: RobotModel, stack: TaskStack, state: RobotState, moving: dict[str, PositionTask],
-         ticks: int, warmup: int) -> Timings:
+def _run(robot: RobotModel, stack: TaskStack, state: RobotState, ticks: int, warmup: int,
+         set_targets: Callable[[float], None]) -> Timings:
+    """Time ``ticks`` control ticks (after ``warmup``), integrating the QP's q̈; targets set per tick."""
     timings = Timings()
     q, v = state.q.copy(), state.v.copy()
-    centres = {name: task.target.copy() for name, task in moving.items()}
     for k in range(warmup + ticks):
-        t = k * DT
-        for name, task in moving.items():
-            phase = 2 * np.pi * 0.5 * t
-            offset = 0.05 * np.array([np.cos(phase) - 1.0, np.sin(phase), 0.5 * np.sin(2 * phase)])
-            task.set_target(centres[name] + offset)
+        set_targets(k * DT)
         t0 = time.perf_counter()
         state.update(q, v)
         t1 = time.perf_counter()
@@ -78,6 +75,19 @@ def _run(robot: RobotModel, stack: TaskStack, state: RobotState, moving: dict[st
             timings.solve.append(sol.solve_time)
         q, v = integrate(robot.model, q, v, sol.qdd, DT)
     return timings
+
+
+def _circles(moving: dict[str, PositionTask]) -> Callable[[float], None]:
+    """Move each task's target on a 5 cm circle (0.5 Hz) around where it started."""
+    centres = {name: task.target.copy() for name, task in moving.items()}
+
+    def set_targets(t: float) -> None:
+        phase = 2 * np.pi * 0.5 * t
+        offset = 0.05 * np.array([np.cos(phase) - 1.0, np.sin(phase), 0.5 * np.sin(2 * phase)])
+        for name, task in moving.items():
+            task.set_target(centres[name] + offset)
+
+    return set_targets
 
 
 def _link_tasks(robot: RobotModel, stack: TaskStack, state: RobotState, links: dict[str, str],
@@ -102,7 +112,7 @@ def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
         stack.add_task(ContactNormalTask(f"{surface}_normal", robot.surface(surface).frame_id, [0, 0, 1],
                                          stiffness=5.0, weight=100.0))
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=5.0, weight=1.0))
-    return _run(robot, stack, state, hands, ticks, warmup)
+    return _run(robot, stack, state, ticks, warmup, _circles(hands))
 
 
 def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str]) -> TaskStack:
@@ -123,7 +133,7 @@ def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
     state = RobotState(robot)
     stack = _dynamic_stack(robot, state, list(FEET.values()))
     hands = _link_tasks(robot, stack, state, HANDS, 40.0, 1000.0)
-    return _run(robot, stack, state, hands, ticks, warmup)
+    return _run(robot, stack, state, ticks, warmup, _circles(hands))
 
 
 def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> RobotState:
@@ -153,20 +163,11 @@ def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
     com = stack.tasks["com"]
     assert isinstance(com, CoMTask)
     centre = com.target.copy()
-    timings = Timings()
-    q, v = state.q.copy(), state.v.copy()
-    for k in range(warmup + ticks):
-        com.set_target(centre + 0.02 * np.array([np.sin(2 * np.pi * 0.5 * k * DT), 0.0]))
-        t0 = time.perf_counter()
-        state.update(q, v)
-        t1 = time.perf_counter()
-        sol = stack.solve(state)
-        if k >= warmup:
-            timings.update.append(t1 - t0)
-            timings.build.append(sol.build_time)
-            timings.solve.append(sol.solve_time)
-        q, v = integrate(robot.model, q, v, sol.qdd, DT)
-    return timings
+
+    def sway(t: float) -> None:
+        com.set_target(centre + 0.02 * np.array([np.sin(2 * np.pi * 0.5 * t), 0.0]))
+
+    return _run(robot, stack, state, ticks, warmup, sway)
 
 
 PROBLEMS = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,

@@ -74,8 +74,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     if s.self_collisions == "robot":
         pairs += list(robot.module.self_collisions)
     elif isinstance(s.self_collisions, list):
-        pairs += [CollisionPairSpec(**p.model_dump()) for p in s.self_collisions]
-    pairs += [CollisionPairSpec(**p.model_dump()) for p in s.collisions]
+        pairs += s.self_collisions
+    pairs += s.collisions
     env_bodies = [box(b.name, tuple(b.size), tuple(b.pose.translation),
                       tuple(pin.rpy.matrixToRpy(b.pose.rotation))) for b in scene.boxes]
     collisions = CollisionAvoidance(robot, pairs, env_bodies) if pairs else None

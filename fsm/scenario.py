@@ -8,9 +8,10 @@ stabilisation criteria, collision pairs, failure thresholds and outputs.
 
 from __future__ import annotations
 
-from typing import Annotated, Literal
+from typing import Annotated, Literal, TypeAlias
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+from mcret.robots.module import CollisionPairSpec
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 Vec3 = tuple[float, float, float]
 Face = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
@@ -210,20 +211,7 @@ class InitSpec(Strict):
     settle: float = Field(1.0, ge=0)
 
 
-class CollisionSpec(Strict):
-    """A collision pair for the damper (8): robot body vs robot body or environment body."""
-
-    body1: str
-    body2: str
-    d_i: float = Field(0.05, gt=0)
-    d_s: float = Field(0.01, ge=0)
-    xi: float = Field(0.5, gt=0)
-
-    @model_validator(mode="after")
-    def _ordered(self) -> CollisionSpec:
-        if self.d_i <= self.d_s:
-            raise ValueError(f"d_i ({self.d_i}) must be larger than d_s ({self.d_s})")
-        return self
+CollisionSpec: TypeAlias = CollisionPairSpec  # the robot module's pair model: body1, body2, d_i, d_s, xi
 
 
 class FailureSpec(Strict):
