@@ -68,6 +68,11 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _schema(args: argparse.Namespace) -> int:
+    if args.markdown:
+        from mcret.fsm.reference import markdown
+
+        print(markdown())
+        return EXIT_OK
     from mcret.fsm.scenario import Scenario
 
     print(json.dumps(Scenario.model_json_schema(), indent=2))
@@ -112,6 +117,7 @@ def build_parser() -> argparse.ArgumentParser:
     validate.set_defaults(func=_validate)
 
     schema = sub.add_parser("schema", help="print the scenario JSON Schema (for yaml-language-server)")
+    schema.add_argument("--markdown", action="store_true", help="print the field reference as Markdown instead")
     schema.set_defaults(func=_schema)
 
     graph = sub.add_parser("graph", help="print a scenario's compiled state machine as a Mermaid diagram")

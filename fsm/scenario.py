@@ -123,7 +123,7 @@ MotionSpec = Annotated[KeyframeMotion, Field(discriminator="type")]
 
 
 class LinkSpec(Strict):
-    """A link of interest.
+    """A link of interest: robot link ↔ human segment, in contact at the start (E1) or not (E2).
 
     Attributes:
         robot_link: the robot module's link of interest (default: this entry's name).
@@ -229,7 +229,27 @@ class OutputSpec(Strict):
 
 
 class Scenario(Strict):
-    """A retargeting scenario."""
+    """A retargeting scenario.
+
+    Attributes:
+        name: run name (default: the file name).
+        robot: a shipped robot module name (``jvrc1``) or the path of a robot-module YAML file.
+        backend: where the controller runs: ``kinematic``, ``pybullet`` or a ``plugin``.
+        environment: bodies by name: floors (``plane``) and boxes, each with named contact surfaces.
+        motion: the motion source (keyframes of link targets in the robot's world).
+        links: the links of interest by name: robot link, human segment / track, initial contact.
+        gain_profiles: reusable gain blocks, referenced by name from ``gains``.
+        gains: gains per phase, or the name of a profile in ``gain_profiles``.
+        events: contact changes η = (link, surface, t, enter/leave), in time order.
+        stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
+        init: kinematic initialisation on the lifter.
+        collisions: robot–environment (or extra robot–robot) pairs for the collision damper (8).
+        self_collisions: ``robot`` (the robot module's list), ``none``, or an explicit list.
+        failure: when the run counts as failed (fall, unwanted contact).
+        output: where run folders go.
+        solver: ``proxsuite`` (native dense API) or a qpsolvers solver name.
+        mu: friction coefficient of the contact model (the friction cones of constraint 4).
+    """
 
     name: str | None = None
     robot: str = "jvrc1"

@@ -67,3 +67,15 @@ def test_schema_and_graph(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["graph", str(SCENARIOS[0])]) == 0
     out = capsys.readouterr().out
     assert out.startswith("stateDiagram-v2") and "Stabilize --> Track: positioned" in out
+
+
+def test_generated_docs_are_up_to_date() -> None:
+    """docs/scenario-reference.md and docs/scenario.schema.json are what the schema generates now."""
+    import json
+
+    from mcret.fsm.reference import markdown
+    from mcret.fsm.scenario import Scenario
+
+    docs = HERE.parent / "docs"
+    assert (docs / "scenario-reference.md").read_text() == markdown() + "\n"
+    assert json.loads((docs / "scenario.schema.json").read_text()) == Scenario.model_json_schema()
