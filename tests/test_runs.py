@@ -44,6 +44,15 @@ def test_table_scenario_on_pybullet(tmp_path: Path) -> None:
             assert e["placement_error_m"] <= 0.005 and e["placement_angle_deg"] <= 3.0
 
 
+def test_scenario_written_from_the_guide_runs(tmp_path: Path) -> None:
+    """Another table height and position, left hand first, a named gain profile: no code involved."""
+    path = TABLE.parent / "table_low_left_first.yaml"
+    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["all_events_executed"] and not s["fall"] and s["unwanted_contact_count"] == 0
+
+
 def test_kinematic_backend_run_and_run_folder(tmp_path: Path) -> None:
     events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
     data = scenario_dict(events, end=2.0)
