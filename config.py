@@ -12,8 +12,9 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import yaml
-from mcret.errors import InputError, closest_names
 from pydantic import BaseModel, ValidationError
+
+from mcret.errors import InputError, closest_names
 
 M = TypeVar("M", bound=BaseModel)
 Loc = tuple[str | int, ...]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from mcret.backends.base import BackendState, Command
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate

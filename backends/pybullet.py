@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+
 from mcret.backends.base import BackendState, Command, ContactReading
 from mcret.backends.urdf import simulator_urdf
 from mcret.errors import InputError

@@ -18,6 +18,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from mcret.robots import RobotModel, RobotState, load_robot
 from mcret.robots.state import integrate
 from mcret.tasks import (

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
 from mcret.fsm.scenario import Gain, Scenario

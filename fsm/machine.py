@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
+from transitions import Machine
+
 from mcret.states.balance import add_contact, release_contact
 from mcret.states.base import State
 from mcret.states.context import Context
@@ -17,7 +19,6 @@ from mcret.states.release import Release
 from mcret.states.stabilize import Stabilize
 from mcret.states.terminal import Done, Failed
 from mcret.states.track import Track
-from transitions import Machine
 
 STATES = ("Init", "Track", "Stabilize", "Release", "Done", "Failed")
 ACTIVE = ("Init", "Track", "Stabilize", "Release")

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import yaml
+
 from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
 from mcret.errors import EXIT_OK, EXIT_RUN_FAILED

@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, TypeAlias
 
-from mcret.robots.module import CollisionPairSpec
 from pydantic import BaseModel, ConfigDict, Field, field_validator
+
+from mcret.robots.module import CollisionPairSpec
 
 Vec3 = tuple[float, float, float]
 Face = Literal["+x", "-x", "+y", "-y", "+z", "-z"]

@@ -9,6 +9,7 @@ from pathlib import Path
 import coal
 import numpy as np
 import pinocchio as pin
+
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.module import RobotModule, SurfaceSpec
 

@@ -6,8 +6,9 @@ import importlib
 from pathlib import Path
 from typing import Literal
 
-from mcret.errors import InputError
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from mcret.errors import InputError
 
 Vec3 = tuple[float, float, float]
 

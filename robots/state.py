@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from mcret.robots.model import RobotModel
 from mcret.spatial import cross
 

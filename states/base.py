@@ -7,6 +7,7 @@ A state leaves no task behind: everything it adds through :meth:`State.add_task`
 from __future__ import annotations
 
 import numpy as np
+
 from mcret.states.context import Context, GainSet
 from mcret.tasks.base import Task
 from mcret.tasks.link import ContactNormalTask, PositionTask

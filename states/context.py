@@ -7,6 +7,7 @@ from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
+
 from mcret.robots.model import RobotModel, Surface
 from mcret.robots.state import RobotState
 from mcret.scene import Scene, SceneSurface

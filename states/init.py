@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+
 from mcret.states.balance import enter_dynamic_mode
 from mcret.states.base import State
 from mcret.states.context import Context

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from mcret.states.base import TrackingState
 from mcret.states.context import Context
 from mcret.tasks.link import ContactNormalTask, PositionTask

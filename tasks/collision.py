@@ -26,6 +26,7 @@ from dataclasses import dataclass
 import coal
 import numpy as np
 import pinocchio as pin
+
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec

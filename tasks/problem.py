@@ -15,7 +15,7 @@ class VariableLayout:
     """Where each block of variables sits in x.
 
     Attributes:
-        nv: number of q̈ variables (first block).
+        nv: number of acceleration variables (first block): q̈ (nv), or z in the null-space formulation.
         n_torque: number of u variables (0 in kinematic mode and in the torque-eliminated formulation).
         forces: slice of each contact's force coefficients in x, by contact name.
     """
@@ -51,6 +51,15 @@ class QPProblem:
     layout: VariableLayout
     mode: str
     JtW: np.ndarray | None = None  # (nv, nf) J_Cᵀ Λ_C of eq. (2), dynamic mode only
+    Z: np.ndarray | None = None  # null-space formulation: q̈ = qdd_offset + Z x[:Z.shape[1]]
+    qdd_offset: np.ndarray | None = None
+
+    def accelerations(self, x: np.ndarray) -> np.ndarray:
+        """q̈ from a solution x of this problem."""
+        if self.Z is None:
+            return x[: self.layout.nv]
+        assert self.qdd_offset is not None
+        return self.qdd_offset + self.Z @ x[: self.Z.shape[1]]
 
     @property
     def shape(self) -> tuple[int, int, int]:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+
 from mcret.errors import RunFailed
 from mcret.tasks.problem import QPProblem
 

@@ -10,6 +10,10 @@ Dynamic formulations:
 - ``reduced`` (default): u is eliminated. Only the 6 floating-base rows of (2) stay as equalities;
   u = M_a q̈ + N_a − (J_Cᵀ Λ f)_a is recovered from the actuated rows and (5) becomes rows on (q̈, f).
 - ``full``: x = (q̈, u, f) with all nv rows of (2) as equalities and (5) as box bounds.
+- ``nullspace``: as ``reduced``, with the contact constraints (3) eliminated too: q̈ = q̈_p + Z z, where
+  q̈_p solves (3) and Z spans the null space of the stacked contact Jacobians (from an SVD), so the
+  variables are (z, f) and only the 6 floating-base rows of (2) remain as equalities; (6)–(7) become
+  rows on z. Same solution as ``reduced`` (up to solver tolerance), a smaller QP.
 
 Collision rows (8) are hard. Where they conflict with the torque or joint limits (the QP is infeasible),
 the tick is solved again with a non-negative slack on each collision row, weighted ``slack_weight`` in
@@ -25,9 +29,12 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from typing import Literal, TypeVar
 
 import numpy as np
+from scipy.linalg import lapack, solve_triangular
+
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
@@ -38,6 +45,24 @@ from mcret.tasks.problem import QPProblem, Solution, VariableLayout
 from mcret.tasks.solver import ProxsuiteSolver, QPError, QpsolversSolver, make_solver
 
 Mode = Literal["kinematic", "dynamic"]
+
+
+@dataclass
+class _Ingredients:
+    """What every formulation is assembled from, computed once per tick."""
+
+    state: RobotState
+    contacts: list[Contact]
+    Hqq: np.ndarray  # task cost on q̈ (with its regularisation)
+    gq: np.ndarray
+    lb: np.ndarray  # bounds on q̈ from (6)-(7) (and the fixed base)
+    ub: np.ndarray
+    Jc: np.ndarray  # stacked contact Jacobians and right-hand side of (3)
+    bc: np.ndarray
+    JtW: np.ndarray  # J_Cᵀ Λ_C (dynamic mode)
+    f_ub: np.ndarray  # force-coefficient upper bounds (hand-offs)
+    Jd: np.ndarray  # damper rows (8): Jd q̈ ≥ d_lower
+    d_lower: np.ndarray
 T = TypeVar("T", bound=Task)
 
 
@@ -48,7 +73,8 @@ class TaskStack:
         robot: the robot model.
         dt: control period Δt [s].
         mode: ``"kinematic"`` or ``"dynamic"``.
-        formulation: ``"reduced"`` (torques eliminated) or ``"full"``.
+        formulation: ``"nullspace"`` (torques and contact constraints eliminated), ``"reduced"``
+            (torques eliminated) or ``"full"``.
         solver: ``"proxsuite"`` or any qpsolvers name.
         contact_gain: γ of the stabilised contact constraint [1/s] (default 1/Δt).
         qdd_regularization: weight of ‖q̈‖² added to the cost.
@@ -57,7 +83,7 @@ class TaskStack:
     """
 
     def __init__(self, robot: RobotModel, *, dt: float = 0.005, mode: Mode = "kinematic",
-                 formulation: Literal["reduced", "full"] = "reduced", solver: str = "proxsuite",
+                 formulation: Literal["reduced", "full", "nullspace"] = "nullspace", solver: str = "proxsuite",
                  contact_gain: float | None = None, qdd_regularization: float = 1e-6,
                  force_regularization: float = 1e-5, slack_weight: float = 1e8) -> None:
         if dt <= 0:
@@ -142,83 +168,144 @@ class TaskStack:
 
     def build(self, state: RobotState) -> QPProblem:
         """Assemble the QP at ``state`` (the caller has run ``state.update``)."""
-        robot, nv, na, dt = self.robot, self.robot.nv, self.robot.na, self.dt
+        parts = self._ingredients(state)
+        if self.mode == "dynamic" and self.formulation == "nullspace" and parts.Jc.shape[0]:
+            return self._assemble_nullspace(parts)
+        return self._assemble(parts)
+
+    def _ingredients(self, state: RobotState) -> _Ingredients:
+        """Everything the formulations share: task cost, q̈ bounds, contact rows, J_Cᵀ Λ, damper rows."""
+        robot, nv, dt = self.robot, self.robot.nv, self.dt
         dynamic = self.mode == "dynamic"
-        full = dynamic and self.formulation == "full"
         contacts = list(self.contacts.values())
-        layout = VariableLayout(nv=nv, n_torque=na if full else 0)
-        offset = nv + layout.n_torque
-        if dynamic:
+        Hqq, gq = self._task_cost(state, nv)
+        Hqq[np.arange(nv), np.arange(nv)] += self.qdd_regularization
+        lb = np.full(nv, -np.inf)
+        ub = np.full(nv, np.inf)
+        if self.fixed_base:
+            lb[:6] = ub[:6] = -state.v[:6] / dt
+        lb[6:], ub[6:] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
+                                                   robot.v_max[6:], dt)
+        nc = len(contacts)
+        Jc = np.empty((6 * nc, nv))
+        bc = np.empty(6 * nc)
+        nf = sum(c.n_forces for c in contacts) if dynamic else 0
+        JtW = np.empty((nv, nf))
+        f_ub = np.empty(nf)
+        col = 0
+        for i, c in enumerate(contacts):  # non-sliding contacts (3), stabilised
+            J = state.frame_jacobian(c.frame_id)
+            Jc[6 * i:6 * i + 6] = J
+            bc[6 * i:6 * i + 6] = -state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id)
+            if dynamic:
+                np.matmul(J.T, c.wrench_matrix(state), out=JtW[:, col:col + c.n_forces])
+                f_ub[col:col + c.n_forces] = c.force_upper_bound()
+                col += c.n_forces
+        if self.collisions is not None and len(self.collisions):
+            self.collisions.update(state)
+            Jd, d_lower = self.collisions.rows(state, dt)
+        else:
+            Jd, d_lower = np.zeros((0, nv)), np.zeros(0)
+        return _Ingredients(state, contacts, Hqq, gq, lb, ub, Jc, bc, JtW, f_ub, Jd, d_lower)
+
+    def _layout(self, contacts: list[Contact], first: int, n_torque: int) -> VariableLayout:
+        layout = VariableLayout(nv=self.robot.nv, n_torque=n_torque)
+        offset = first + n_torque
+        if self.mode == "dynamic":
             for c in contacts:
                 layout.forces[c.name] = slice(offset, offset + c.n_forces)
                 offset += c.n_forces
-        n = offset
-        f0 = nv + layout.n_torque  # first force column
-        nf = n - f0
-        n_coll = len(self.collisions) if self.collisions is not None else 0
+        return layout
+
+    def _assemble(self, p: _Ingredients) -> QPProblem:
+        """The ``kinematic``, ``reduced`` and ``full`` problems over x = (q̈[, u][, f])."""
+        robot, nv, na = self.robot, self.robot.nv, self.robot.na
+        dynamic = self.mode == "dynamic"
+        full = dynamic and self.formulation == "full"
+        layout = self._layout(p.contacts, nv, na if full else 0)
+        f0 = nv + layout.n_torque
+        nf = p.JtW.shape[1]
+        n = f0 + nf
         n_dyn = (nv if full else 6) if dynamic else 0
-        n_eq = n_dyn + 6 * len(contacts)
         n_tau = na if dynamic and not full else 0
-        n_in = n_tau + n_coll
+        n_coll = p.Jd.shape[0]
 
         H = np.zeros((n, n))
-        g = np.zeros(n)
-        Hqq, gq = self._task_cost(state, nv)
-        H[:nv, :nv] = Hqq
-        g[:nv] = gq
+        H[:nv, :nv] = p.Hqq
         diag = np.einsum("ii->i", H)  # a writable view of the diagonal
-        diag[:nv] += self.qdd_regularization
         diag[f0:] += self.force_regularization
-
+        g = np.zeros(n)
+        g[:nv] = p.gq
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
-        if self.fixed_base:
-            lb[:6] = ub[:6] = -state.v[:6] / dt
-        lb[6:nv], ub[6:nv] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:],
-                                                       robot.q_max[7:], robot.v_max[6:], dt)
+        lb[:nv], ub[:nv] = p.lb, p.ub
+        lb[f0:], ub[f0:] = 0.0, p.f_ub
 
-        A = np.zeros((n_eq, n))
-        b = np.empty(n_eq)
-        JtW = np.empty((nv, nf))
-        row = n_dyn
-        for c in contacts:  # non-sliding contacts (3), stabilised
-            Jc = state.frame_jacobian(c.frame_id)
-            A[row:row + 6, :nv] = Jc
-            b[row:row + 6] = -state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id)
-            row += 6
-            if dynamic:
-                sl = layout.forces[c.name]
-                np.matmul(Jc.T, c.wrench_matrix(state), out=JtW[:, sl.start - f0:sl.stop - f0])
-                lb[sl] = 0.0
-                ub[sl] = c.force_upper_bound()
-
-        C = np.zeros((n_in, n))
-        lo = np.empty(n_in)
-        up = np.empty(n_in)
+        A = np.zeros((n_dyn + p.Jc.shape[0], n))
+        b = np.empty(A.shape[0])
+        A[n_dyn:, :nv] = p.Jc
+        b[n_dyn:] = p.bc
+        C = np.zeros((n_tau + n_coll, n))
+        lo = np.empty(C.shape[0])
+        up = np.empty(C.shape[0])
         if dynamic:
-            M, N = state.mass_matrix, state.nonlinear_effects
+            M, N = p.state.mass_matrix, p.state.nonlinear_effects
             if full:
                 A[:nv, :nv] = M
                 A[6:nv, layout.torque] = -np.eye(na)
-                A[:nv, f0:] = -JtW
+                A[:nv, f0:] = -p.JtW
                 b[:nv] = -N
                 lb[layout.torque], ub[layout.torque] = -robot.tau_max, robot.tau_max
             else:
                 A[:6, :nv] = M[:6]
-                A[:6, f0:] = -JtW[:6]
+                A[:6, f0:] = -p.JtW[:6]
                 b[:6] = -N[:6]
                 C[:na, :nv] = M[6:]
-                C[:na, f0:] = -JtW[6:]
+                C[:na, f0:] = -p.JtW[6:]
                 lo[:na] = -robot.tau_max - N[6:]
                 up[:na] = robot.tau_max - N[6:]
-        if n_coll:
-            assert self.collisions is not None
-            self.collisions.update(state)
-            Jd, lower = self.collisions.rows(state, dt)
-            C[n_tau:, :nv] = Jd
-            lo[n_tau:] = lower
-            up[n_tau:] = np.inf
-        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, JtW if dynamic else None)
+        C[n_tau:, :nv] = p.Jd
+        lo[n_tau:] = p.d_lower
+        up[n_tau:] = np.inf
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW if dynamic else None)
+
+    def _assemble_nullspace(self, p: _Ingredients) -> QPProblem:
+        """The ``nullspace`` problem over x = (z, f), q̈ = q̈_p + Z z (see the module docstring)."""
+        robot, na = self.robot, self.robot.na
+        qp, Z = contact_null_space(p.Jc, p.bc)
+        nz = Z.shape[1]
+        nf = p.JtW.shape[1]
+        n = nz + nf
+        layout = self._layout(p.contacts, nz, 0)
+        layout.nv = nz
+        M, N = p.state.mass_matrix, p.state.nonlinear_effects
+        H = np.zeros((n, n))
+        HZ = p.Hqq @ Z
+        H[:nz, :nz] = Z.T @ HZ
+        H[np.arange(nz, n), np.arange(nz, n)] = self.force_regularization
+        g = np.zeros(n)
+        g[:nz] = Z.T @ (p.Hqq @ qp + p.gq)
+        A = np.empty((6, n))
+        A[:, :nz] = M[:6] @ Z
+        A[:, nz:] = -p.JtW[:6]
+        b = -N[:6] - M[:6] @ qp
+        n_coll = p.Jd.shape[0]
+        C = np.zeros((2 * na + n_coll, n))
+        lo = np.empty(C.shape[0])
+        up = np.empty(C.shape[0])
+        C[:na, :nz] = M[6:] @ Z  # torque limits (5)
+        C[:na, nz:] = -p.JtW[6:]
+        tau_p = M[6:] @ qp + N[6:]
+        lo[:na], up[:na] = -robot.tau_max - tau_p, robot.tau_max - tau_p
+        C[na:2 * na, :nz] = Z[6:]  # joint limits (6)-(7)
+        lo[na:2 * na], up[na:2 * na] = p.lb[6:] - qp[6:], p.ub[6:] - qp[6:]
+        C[2 * na:, :nz] = p.Jd @ Z  # collision rows stay last (the relaxed fallback relies on it)
+        lo[2 * na:] = p.d_lower - p.Jd @ qp
+        up[2 * na:] = np.inf
+        lb = np.full(n, -np.inf)
+        ub = np.full(n, np.inf)
+        lb[nz:], ub[nz:] = 0.0, p.f_ub
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW, Z=Z, qdd_offset=qp)
 
     # ------------------------------------------------------------------------------------- solving
     def solve(self, state: RobotState) -> Solution:
@@ -244,21 +331,23 @@ class TaskStack:
         self.last_problem = problem
         layout = problem.layout
         nv = layout.nv
-        qdd = x[:nv]
+        qdd = problem.accelerations(x)
+        nacc = problem.Z.shape[1] if problem.Z is not None else nv
         tau = None
         forces: dict[str, np.ndarray] = {}
         wrenches: dict[str, np.ndarray] = {}
         if self.mode == "dynamic":
             # project the solver's ~eps_abs negative coefficients onto f ≥ 0 before recovering u from them
-            f = np.maximum(x[nv + layout.n_torque:], 0.0)
-            x[nv + layout.n_torque:] = f
+            f = np.maximum(x[nacc + layout.n_torque:], 0.0)
+            x[nacc + layout.n_torque:] = f
             if self.formulation == "full":
                 tau = x[layout.torque].copy()
             else:
                 assert problem.JtW is not None
                 tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
+            shift = nv - nacc
             for name, sl in layout.forces.items():
-                forces[name] = x[sl].copy()
+                forces[name] = x[sl.start - shift:sl.stop - shift].copy()
                 wrenches[name] = self.contacts[name].wrench_matrix(state) @ forces[name]
         self.last_forces = dict(forces)
         for c in list(self.contacts.values()):
@@ -268,8 +357,31 @@ class TaskStack:
                     self.last_forces.pop(c.name, None)
                 else:
                     c.release_ticks_left -= 1
-        return Solution(qdd.copy(), tau, forces, wrenches, x, build_time=t1 - t0, solve_time=t2 - t1,
+        x_full = np.concatenate([qdd, x[nacc:]]) if problem.Z is not None else x
+        return Solution(qdd.copy(), tau, forces, wrenches, x_full, build_time=t1 - t0, solve_time=t2 - t1,
                         iterations=self.solver.iterations, relaxed=relaxed)
+
+
+def contact_null_space(Jc: np.ndarray, bc: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(q̈_p, Z): a solution of Jc q̈ = bc and an orthonormal basis of Jc's null space.
+
+    A complete QR of Jcᵀ when the contact rows are independent (the usual case); an SVD otherwise.
+    """
+    k, nv = Jc.shape
+    if k < nv:
+        # Jcᵀ = Q R by Householder reflections (LAPACK geqrf); Q's last nv − k columns span the null space
+        qr, tau, _, info = lapack.dgeqrf(Jc.T)
+        diag = np.abs(np.diag(qr[:k]))
+        if info == 0 and diag.min() > 1e-9 * diag.max():
+            padded = np.zeros((nv, nv), order="F")
+            padded[:, :k] = qr
+            Q, _, info = lapack.dorgqr(padded, tau)
+            if info == 0:
+                y = solve_triangular(qr[:k], bc, trans="T", check_finite=False)  # R₁ᵀ y = bc (upper part)
+                return Q[:, :k] @ y, Q[:, k:]
+    U, S, Vt = np.linalg.svd(Jc)
+    rank = int(np.sum(1e-9 * S[0] < S))
+    return Vt[:rank].T @ ((U[:, :rank].T @ bc) / S[:rank]), Vt[rank:].T
 
 
 def relaxed_problem(problem: QPProblem, n_coll: int, weight: float) -> QPProblem:
@@ -287,4 +399,4 @@ def relaxed_problem(problem: QPProblem, n_coll: int, weight: float) -> QPProblem
     lb = np.concatenate([problem.lb, np.zeros(n_coll)])
     ub = np.concatenate([problem.ub, np.full(n_coll, np.inf)])
     return QPProblem(H, np.concatenate([problem.g, np.zeros(n_coll)]), A, problem.b, C, problem.l, problem.u,
-                     lb, ub, problem.layout, problem.mode, problem.JtW)
+                     lb, ub, problem.layout, problem.mode, problem.JtW, problem.Z, problem.qdd_offset)

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 import numpy as np
+
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from mcret.robots import RobotModel, RobotState, load_robot
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import yaml
+
 from mcret.robots import RobotState, load_robot
 
 BASE = {

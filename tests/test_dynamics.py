@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from mcret.robots import RobotModel, RobotState
 from mcret.tasks import CoMTask, Contact, PositionTask, PostureTask, TaskStack, friction_generators
 
@@ -39,7 +40,7 @@ def _point_force_torques(robot: RobotModel, state: RobotState, stack: TaskStack,
     return total
 
 
-@pytest.mark.parametrize("formulation", ["reduced", "full"])
+@pytest.mark.parametrize("formulation", ["nullspace", "reduced", "full"])
 @pytest.mark.parametrize("hands", [False, True])
 def test_dynamics_residual_forces_and_torques(robot: RobotModel, formulation: str, hands: bool) -> None:
     stack, state = _standing_stack(robot, formulation, hands)
@@ -72,13 +73,26 @@ def test_torque_limits_bind(robot: RobotModel) -> None:
         robot.tau_max[:] = saved
 
 
-def test_reduced_and_full_formulations_agree(robot: RobotModel) -> None:
-    reduced, state = _standing_stack(robot, "reduced")
-    full, _ = _standing_stack(robot, "full")
-    a, b = reduced.solve(state), full.solve(state)
+@pytest.mark.parametrize("other", ["full", "nullspace"])
+def test_formulations_agree(robot: RobotModel, other: str) -> None:
+    reduced, state = _standing_stack(robot, "reduced", hands=True)
+    second, _ = _standing_stack(robot, other, hands=True)
+    a, b = reduced.solve(state), second.solve(state)
     np.testing.assert_allclose(a.qdd, b.qdd, atol=1e-4)
     assert a.tau is not None and b.tau is not None
-    np.testing.assert_allclose(a.tau, b.tau, atol=2e-2)  # N·m; both solved to eps_abs = 1e-7
+    # N·m; both solved to eps_abs = 1e-7, the 4-contact internal forces set only by a weak regularisation
+    np.testing.assert_allclose(a.tau, b.tau, atol=0.1)
+    for name in a.wrenches:
+        np.testing.assert_allclose(a.wrenches[name], b.wrenches[name], atol=5e-2)
+
+
+def test_nullspace_formulation_holds_contacts_exactly(robot: RobotModel) -> None:
+    stack, state = _standing_stack(robot, "nullspace", hands=True)
+    sol = stack.solve(state)
+    for c in stack.contacts.values():
+        acc = state.frame_jacobian(c.frame_id) @ sol.qdd + state.frame_drift(c.frame_id)
+        target = -stack.contact_gain * state.frame_velocity(c.frame_id)
+        np.testing.assert_allclose(acc, target, atol=1e-9)
 
 
 def test_wrenches_balance_gravity_at_rest(robot: RobotModel) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.state import integrate
 from mcret.tasks import CoMTask, Contact, ContactNormalTask, PositionTask, PostureTask, TaskStack

@@ -5,6 +5,7 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
+
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import integrate

@@ -8,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from scenario_factory import scenario_dict, write
+
 from mcret.backends.registry import available_backends, make_backend
 from mcret.errors import UnknownNameError
 from mcret.fsm.cli import main
 from mcret.robots import RobotModel
 from mcret.scene import Scene
-from scenario_factory import scenario_dict, write
 
 TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 

@@ -9,12 +9,13 @@ from __future__ import annotations
 import itertools
 
 import pytest
+from scenario_factory import scenario_dict, write
+
 from mcret.fsm.controller import build_controller
 from mcret.fsm.loader import load_scenario
 from mcret.robots import load_robot
 from mcret.states.context import Context
 from mcret.states.stabilize import Stabilize
-from scenario_factory import scenario_dict, write
 
 PAUSE_TICKS = 7
 DT = 0.005

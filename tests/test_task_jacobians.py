@@ -7,6 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 import pytest
+
 from mcret.robots import RobotModel, RobotState
 from mcret.tasks import CoMTask, ContactNormalTask, OrientationTask, PositionTask, PostureTask, Task
 

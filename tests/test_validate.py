@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from mcret.fsm.cli import main
 
 HERE = Path(__file__).parent
