@@ -62,9 +62,17 @@ class Command:
 
 @runtime_checkable
 class Backend(Protocol):
-    """A simulator or a robot the controller drives."""
+    """A simulator or a robot the controller drives.
+
+    Attributes:
+        name: backend name.
+        closed_loop: True if the controller runs on the measured state (torque control); False for
+            position-controlled robots, where the controller runs on its own integrated state and the
+            measurements are only monitored (falls, contacts).
+    """
 
     name: str
+    closed_loop: bool
 
     def connect(self, robot: RobotModel, scene: Scene, q0: np.ndarray, dt: float) -> None:
         """Open the backend with the robot at q0 on its lifter; dt is the control period [s]."""

@@ -14,6 +14,7 @@ class KinematicBackend:
     """q⁺ = q ⊕ (q̇Δt + ½q̈Δt²), q̇⁺ = q̇ + q̈Δt: the integrator the QP's constraints assume."""
 
     name = "kinematic"
+    closed_loop = True  # what it measures is the integrated state
 
     def __init__(self, **options: object) -> None:
         if options:

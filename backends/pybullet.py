@@ -32,17 +32,22 @@ from mcret.scene import Scene
 
 @contextmanager
 def _quiet_stdout() -> Iterator[None]:
-    """PyBullet prints from C to file descriptor 1: send it to /dev/null meanwhile."""
+    """PyBullet prints from C to file descriptors 1 and 2 (its build banner, URDF warnings): send both
+    to /dev/null meanwhile."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
     devnull = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(devnull, 1)
+        os.dup2(devnull, 2)
         yield
     finally:
-        os.dup2(saved, 1)
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
         os.close(devnull)
-        os.close(saved)
+        for fd in saved:
+            os.close(fd)
 
 
 class PybulletBackend:
@@ -66,6 +71,9 @@ class PybulletBackend:
             raise InputError(f"pybullet control must be 'torque' or 'position', got {control!r}")
         self.p = pybullet
         self.physics_dt, self.control, self.kp, self.kd, self.gui = physics_dt, control, kp, kd, gui
+        # torque control closes the loop on the measured state; joint servos follow the QP's own
+        # integrated state, which the controller then keeps as its state (measurements only monitor)
+        self.closed_loop = control == "torque"
         self.client = -1
         self.time = 0.0
 

@@ -254,7 +254,8 @@ class Runner:
         while True:
             t0 = time.perf_counter()
             measured = backend.read() if not ctx.on_lifter else None
-            q, v = (measured.q, measured.v) if measured is not None else (self.q_cmd, self.v_cmd)
+            closed = measured is not None and getattr(backend, "closed_loop", True)
+            q, v = (measured.q, measured.v) if closed and measured is not None else (self.q_cmd, self.v_cmd)
             ctx.state.update(q, v)
             t1 = time.perf_counter()
             machine.tick()
@@ -276,6 +277,7 @@ class Runner:
                 self.q_cmd, self.v_cmd = q_next, v_next
             else:
                 backend.write(Command(sol.qdd, sol.tau, q_next, v_next))
+                self.q_cmd, self.v_cmd = q_next, v_next
             t3 = time.perf_counter()
             if measured is not None:
                 problem = self._check(measured)
