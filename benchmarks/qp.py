@@ -116,8 +116,11 @@ def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
     return _run(robot, stack, state, ticks, warmup, _circles(hands))
 
 
+FORMULATION = {"value": "reduced"}  # set by run() for each formulation measured
+
+
 def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str]) -> TaskStack:
-    stack = TaskStack(robot, dt=DT, mode="dynamic")
+    stack = TaskStack(robot, dt=DT, mode="dynamic", formulation=FORMULATION["value"])
     stack.set_collisions(CollisionAvoidance(robot, robot.module.self_collisions))
     for surface in contacts:
         stack.add_contact(Contact(surface, robot.surface(surface)))
@@ -177,7 +180,11 @@ PROBLEMS = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
 
 def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         only: list[str] | None = None) -> dict[str, object]:
-    """Run the benchmark problems and return their timing summaries (milliseconds)."""
+    """Run the benchmark problems and return their timing summaries (milliseconds).
+
+    The dynamic problems run with the default ``reduced`` formulation; ``<name>/nullspace`` entries give
+    the same problems with the contact constraints eliminated.
+    """
     robot = load_robot(robot_name)
     results: dict[str, object] = {
         "robot": robot.name, "nv": robot.nv, "dt": DT, "python": platform.python_version(),
@@ -186,5 +193,10 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
     for name, fn in PROBLEMS.items():
         if only and name not in only:
             continue
+        FORMULATION["value"] = "reduced"
         results[name] = fn(robot, ticks, warmup).summary()
+        if name.startswith("dynamic"):
+            FORMULATION["value"] = "nullspace"
+            results[f"{name}/nullspace"] = fn(robot, ticks, warmup).summary()
+            FORMULATION["value"] = "reduced"
     return results

@@ -26,11 +26,11 @@ def _bench(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(results, indent=2))
     else:
-        for name in qp.PROBLEMS:
+        for name in [n for n in results if isinstance(results[n], dict)]:
             r = results.get(name)
             if isinstance(r, dict):
                 parts = r["parts"]
-                print(f"{name:20s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
+                print(f"{name:30s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
                       f"max {r['max_ms']:.3f} ms  (update {parts['update']['median_ms']:.3f}, "
                       f"build {parts['build']['median_ms']:.3f}, solve {parts['solve']['median_ms']:.3f})")
     return EXIT_OK

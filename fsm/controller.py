@@ -39,7 +39,8 @@ def phase_gains(s: Scenario) -> PhaseGains:
     return PhaseGains(init=_gain(g.init), track=_gain(g.track), stabilize=_gain(st),
                       normal=GainSet(st.normal_stiffness or st.stiffness, st.normal_weight),
                       com=_gain(g.com), posture=_gain(g.posture), init_posture=_gain(g.init_posture),
-                      base_orientation=_gain(g.base_orientation) if g.base_orientation else None)
+                      base_orientation=_gain(g.base_orientation) if g.base_orientation else None,
+                      com_height=g.com_height)
 
 
 @dataclass

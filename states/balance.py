@@ -25,7 +25,11 @@ def enter_dynamic_mode(ctx: Context) -> None:
         if link.contact is not None:
             ctx.set_pair_enabled(name, link.contact, False)
     g = ctx.gains
-    com = CoMTask(PREFIX + "com", axes="xy", stiffness=g.com.stiffness, damping=g.com.damping, weight=g.com.weight)
+    # the paper's CoM task is its ground projection; the height, kept at the standing height, has a
+    # lower relative weight (0 to leave it free)
+    com = CoMTask(PREFIX + "com", axes="xyz", stiffness=g.com.stiffness, damping=g.com.damping, weight=g.com.weight,
+                  dim_weights=[1.0, 1.0, g.com_height])
+    com.target = ctx.state.com.copy()
     stack.add_task(com)
     stack.add_task(PostureTask(PREFIX + "posture", ctx.robot.nv, ctx.robot.half_sitting(),
                                stiffness=g.posture.stiffness, weight=g.posture.weight))
@@ -38,7 +42,7 @@ def enter_dynamic_mode(ctx: Context) -> None:
 
 
 def update_com_target(ctx: Context) -> None:
-    """CoM ground projection → centre of the support hull of E1."""
+    """CoM ground projection → centre of the support hull of E1 (the height target stays)."""
     com = ctx.stack.tasks.get(PREFIX + "com")
     if isinstance(com, CoMTask):
         com.set_target(ctx.support_center())

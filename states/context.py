@@ -113,6 +113,7 @@ class PhaseGains:
     posture: GainSet
     init_posture: GainSet
     base_orientation: GainSet | None
+    com_height: float = 0.1
 
 
 @dataclass

@@ -31,6 +31,7 @@ class Stabilize(TrackingState):
         self.target = np.zeros(3)
         self.waited = 0.0
         self.approach = 0.03
+        self.descending = False
         self.normal = np.zeros(3)
         self.position_task: PositionTask | None = None
         self.normal_task: ContactNormalTask | None = None
@@ -53,7 +54,7 @@ class Stabilize(TrackingState):
         self.normal_task = ContactNormalTask(f"{event.link}/normal", link.frame_id, surface.normal,
                                              stiffness=gn.stiffness, weight=gn.weight)
         self.add_task(ctx, self.normal_task)
-        ctx.set_pair_enabled(event.link, event.surface, False)  # the link is meant to touch this body
+        self.descending = False  # the damper with the surface's body is switched off once aligned
         ctx.stabilizing = event.link
         self.waited = 0.0
         self.start_tracking(ctx, skip=(event.link,))
@@ -79,9 +80,13 @@ class Stabilize(TrackingState):
         self.update_tracking(ctx)
         assert self.position_task is not None and self.normal_task is not None
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
-        lift = np.clip((math.degrees(math.acos(phi)) - ctx.stabilize.angle_deg) / (20.0 - ctx.stabilize.angle_deg),
-                       0.0, 1.0)
-        self.position_task.set_target(self.target + self.normal * (self.approach * lift))
+        aligned = 2.0 * ctx.stabilize.angle_deg
+        angle_now = math.degrees(math.acos(phi))
+        if not self.descending and angle_now <= aligned:
+            self.descending = True
+            ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
+        lift = 0.0 if self.descending else float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0))
+        self.position_task.set_target(self.target + self.normal * (self.approach * max(lift, 0.0)))
         ok, distance, angle = self.positioned(ctx)
         if ok and ctx.clock.paused:
             return "positioned"

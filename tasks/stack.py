@@ -13,7 +13,9 @@ Dynamic formulations:
 - ``nullspace``: as ``reduced``, with the contact constraints (3) eliminated too: q̈ = q̈_p + Z z, where
   q̈_p solves (3) and Z spans the null space of the stacked contact Jacobians (from an SVD), so the
   variables are (z, f) and only the 6 floating-base rows of (2) remain as equalities; (6)–(7) become
-  rows on z. Same solution as ``reduced`` (up to solver tolerance), a smaller QP.
+  rows on z. Same solution as ``reduced`` (up to solver tolerance), a smaller QP: faster on the open-loop
+  benchmark, but slower than ``reduced`` in closed loop on PyBullet, where many joint-limit rows are
+  active (measured: solve median 0.64 ms vs 0.30 ms on the table scenario), so ``reduced`` is the default.
 
 Collision rows (8) are hard. Where they conflict with the torque or joint limits (the QP is infeasible),
 the tick is solved again with a non-negative slack on each collision row, weighted ``slack_weight`` in
@@ -83,7 +85,7 @@ class TaskStack:
     """
 
     def __init__(self, robot: RobotModel, *, dt: float = 0.005, mode: Mode = "kinematic",
-                 formulation: Literal["reduced", "full", "nullspace"] = "nullspace", solver: str = "proxsuite",
+                 formulation: Literal["reduced", "full", "nullspace"] = "reduced", solver: str = "proxsuite",
                  contact_gain: float | None = None, qdd_regularization: float = 1e-6,
                  force_regularization: float = 1e-5, slack_weight: float = 1e8) -> None:
         if dt <= 0:

@@ -20,8 +20,9 @@ class CoMTask(Task):
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
                    acceleration: np.ndarray | None = None) -> None:
-        """CoM target [m] on the task's axes."""
-        self.target = np.asarray(position, dtype=float)[: len(self.rows)].copy()
+        """CoM target [m]: its first len(position) axes (an xy target leaves a z target as it was)."""
+        p = np.asarray(position, dtype=float)[: len(self.rows)]
+        self.target[: p.size] = p
         self.set_reference_derivatives(velocity, acceleration)
 
     def compute_error(self, state: RobotState) -> np.ndarray:
