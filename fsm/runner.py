@@ -145,6 +145,7 @@ class Runner:
             "min_base_height_m": None if math.isinf(self.min_base_height) else self.min_base_height,
             "max_base_tilt_deg": self.max_tilt_deg,
             "qp_relaxed_ticks": ctx.stack.relaxed_ticks,
+            "qp_softened_ticks": ctx.stack.softened_ticks,
             "qp_inexact_ticks": getattr(ctx.stack.solver, "inexact", 0),
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,

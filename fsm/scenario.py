@@ -274,6 +274,8 @@ class Scenario(Strict):
     output: OutputSpec = OutputSpec()
     solver: str = "proxsuite"
     mu: float = Field(0.7, gt=0, description="friction coefficient of the contact model")
+    contact_gain: float = Field(50.0, gt=0, description="γ [1/s] of the stabilised contact constraint "
+                                "J q̈ + J̇q̇ = −γ J q̇: a measured contact velocity decays with time constant 1/γ")
 
     def resolved_gains(self) -> Gains:
         """The gains, with a profile name resolved (checked at load)."""

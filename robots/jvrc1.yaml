@@ -55,12 +55,13 @@ surfaces:
   # Hands: JVRC-1's wrist-roll housing (link *_ELBOW_Y_S) is a drum of radius 30 mm around the wrist
   # centre, while the hand's back (y = -0.015) and palm side lie 12-15 mm from that centre: with either
   # face on a table, the drum goes through the table. The flat face beyond the drum is the hand's
-  # little-finger side (x = -0.035 on both hands, 30 x 60 mm, flush with the straight fingers): the
-  # robot rests its hands on their edge, and that face is the hand contact surface.
-  RightHand: {frame: R_WRIST_Y_S, center: [-0.035, 0.0, -0.063], normal: [-1, 0, 0], tangent: [0, 0, -1],
-              size: [0.06, 0.03]}
-  LeftHand: {frame: L_WRIST_Y_S, center: [-0.035, 0.0, -0.063], normal: [-1, 0, 0], tangent: [0, 0, -1],
-             size: [0.06, 0.03]}
+  # little-finger side (x = -0.035 on both hands), flush with the straight (locked) little finger: on
+  # the hull of hand and fingers it spans z in [-0.160, -0.033], y in [-0.015, 0.015]. The robot rests
+  # its hands on that edge; it is the hand contact surface.
+  RightHand: {frame: R_WRIST_Y_S, center: [-0.035, 0.0, -0.0965], normal: [-1, 0, 0], tangent: [0, 0, -1],
+              size: [0.127, 0.03]}
+  LeftHand: {frame: L_WRIST_Y_S, center: [-0.035, 0.0, -0.0965], normal: [-1, 0, 0], tangent: [0, 0, -1],
+             size: [0.127, 0.03]}
 
 # Links that a scenario may use as links of interest, each with its contact surface.
 links_of_interest:

@@ -19,8 +19,11 @@ Dynamic formulations:
 
 Collision rows (8) are hard. Where they conflict with the torque or joint limits (the QP is infeasible),
 the tick is solved again with a non-negative slack on each collision row, weighted ``slack_weight`` in
-the cost: the smallest violation of the damper that the limits allow. Such ticks are counted
-(``relaxed_ticks``) and flagged in the solution, so a run reports them.
+the cost: the smallest violation of the damper that the limits allow. If that is still infeasible (a
+measured state the model cannot follow, e.g. a contact slipping in simulation), every row except the
+floating-base dynamics is softened the same way, the box bounds staying hard, which is always feasible.
+Such ticks are counted (``relaxed_ticks``, ``softened_ticks``) and flagged in the solution, so a run
+reports them.
 
 The non-sliding constraint (3) is used in the velocity-stabilised form
 ``J_C q̈ + J̇_C q̇ = −γ J_C q̇`` with γ = 1/Δt by default, which removes any measured contact velocity in one
@@ -100,7 +103,10 @@ class TaskStack:
         self.force_regularization = force_regularization
         self.slack_weight = slack_weight
         self.relaxed_ticks = 0
-        self._relaxed_solver: ProxsuiteSolver | QpsolversSolver = make_solver(solver)
+        self.softened_ticks = 0
+        # the fallback problems are rare and harder: a much larger iteration budget
+        self._relaxed_solver: ProxsuiteSolver | QpsolversSolver = (
+            ProxsuiteSolver(max_iter=5000) if solver == "proxsuite" else make_solver(solver))
         self.fixed_base = False
         self.tasks: dict[str, Task] = {}
         self.contacts: dict[str, Contact] = {}
@@ -323,12 +329,24 @@ class TaskStack:
         try:
             x = self.solver.solve(problem)
         except QPError:
-            n_coll = len(self.collisions) if self.collisions is not None else 0
-            if not n_coll:
-                raise
-            x = self._relaxed_solver.solve(relaxed_problem(problem, n_coll, self.slack_weight))[: problem.shape[0]]
+            if self.mode != "dynamic":
+                n_coll = len(self.collisions) if self.collisions is not None else 0
+                if not n_coll:
+                    raise
+                x = self._relaxed_solver.solve(relaxed_problem(problem, n_coll, self.slack_weight))[: problem.shape[0]]
+                self.relaxed_ticks += 1
+            else:
+                n_coll = len(self.collisions) if self.collisions is not None else 0
+                try:
+                    if not n_coll:
+                        raise
+                    x = self._relaxed_solver.solve(relaxed_problem(problem, n_coll, self.slack_weight))
+                    self.relaxed_ticks += 1
+                except QPError:
+                    x = self._relaxed_solver.solve(softened_problem(problem, self.slack_weight))
+                    self.softened_ticks += 1
+                x = x[: problem.shape[0]]
             relaxed = True
-            self.relaxed_ticks += 1
         t2 = time.perf_counter()
         self.last_problem = problem
         layout = problem.layout
@@ -384,6 +402,36 @@ def contact_null_space(Jc: np.ndarray, bc: np.ndarray) -> tuple[np.ndarray, np.n
     U, S, Vt = np.linalg.svd(Jc)
     rank = int(np.sum(1e-9 * S[0] < S))
     return Vt[:rank].T @ ((U[:, :rank].T @ bc) / S[:rank]), Vt[rank:].T
+
+
+def softened_problem(problem: QPProblem, weight: float) -> QPProblem:
+    """Every row but the 6 floating-base dynamics rows made soft: l − s ≤ C x ≤ u + s, |A_c x − b_c| ≤ s,
+    with s ≥ 0 weighted ``weight``; box bounds stay hard. Feasible for any state (the base acceleration
+    is free in the 6 dynamics rows)."""
+    n, n_eq, n_in = problem.shape
+    n_soft_eq = n_eq - 6
+    k = n_in + n_soft_eq
+    m = n + k
+    H = np.zeros((m, m))
+    H[:n, :n] = problem.H
+    H[np.arange(n, m), np.arange(n, m)] = weight
+    g = np.concatenate([problem.g, np.zeros(k)])
+    A = np.zeros((6, m))
+    A[:, :n] = problem.A[:6]
+    rows = 2 * k
+    C = np.zeros((rows, m))
+    lo = np.full(rows, -np.inf)
+    up = np.full(rows, np.inf)
+    S = np.eye(k)
+    Cs = np.vstack([problem.C, problem.A[6:]])
+    ls = np.concatenate([problem.l, problem.b[6:]])
+    us = np.concatenate([problem.u, problem.b[6:]])
+    C[:k, :n], C[:k, n:], lo[:k] = Cs, S, ls  # C x + s ≥ l
+    C[k:, :n], C[k:, n:], up[k:] = Cs, -S, us  # C x − s ≤ u
+    lb = np.concatenate([problem.lb, np.zeros(k)])
+    ub = np.concatenate([problem.ub, np.full(k, np.inf)])
+    return QPProblem(H, g, A, problem.b[:6], C, lo, up, lb, ub, problem.layout, problem.mode, problem.JtW,
+                     problem.Z, problem.qdd_offset)
 
 
 def relaxed_problem(problem: QPProblem, n_coll: int, weight: float) -> QPProblem:

@@ -106,3 +106,27 @@ def test_wrenches_balance_gravity_at_rest(robot: RobotModel) -> None:
     total = sum(sol.wrenches.values())
     m_com_acc = robot.mass * (state.com_jacobian @ sol.qdd + state.com_drift)
     np.testing.assert_allclose(total[:3], m_com_acc + np.array([0, 0, robot.mass * 9.81]), atol=1e-3)
+
+
+def test_softened_problem_solves_an_inconsistent_problem(robot: RobotModel) -> None:
+    """A contact row repeated with another right-hand side is infeasible; softened, it solves, with the
+    floating-base dynamics rows still exact and the box bounds (f ≥ 0) kept."""
+    import copy
+
+    from mcret.tasks.solver import ProxsuiteSolver, QPError
+    from mcret.tasks.stack import softened_problem
+
+    stack, state = _standing_stack(robot, "reduced")
+    hard = stack.build(state)
+    bad = copy.copy(hard)
+    bad.A = np.vstack([hard.A, hard.A[6:7]])
+    bad.b = np.concatenate([hard.b, hard.b[6:7] + 1.0])
+    with pytest.raises(QPError):
+        ProxsuiteSolver().solve(bad)
+    soft = softened_problem(bad, 1e8)
+    x = ProxsuiteSolver().solve(soft)[: bad.shape[0]]
+    assert np.max(np.abs(bad.A[:6] @ x - bad.b[:6])) < 1e-6
+    assert np.all(x >= bad.lb - 1e-7) and np.all(x <= bad.ub + 1e-7)
+    # the two contradictory rows (1 apart) share the violation equally: residuals +0.5 and −0.5
+    assert bad.A[6] @ x - bad.b[6] == pytest.approx(0.5, abs=1e-3)
+    assert bad.A[-1] @ x - bad.b[-1] == pytest.approx(-0.5, abs=1e-3)

@@ -17,7 +17,7 @@ motion:
   type: keyframes
   links:
     rh:
-      - {t: 0.0, xyz: [0.08, -0.35, 0.74]}
+      - {t: 0.0, xyz: [0.08, -0.35, 0.71]}
       - {t: 4.0, xyz: [0.38, -0.22, 0.72]}
 events:
   - {link: right_hand, surface: table_top, t: 2.0, type: enter}
