@@ -33,6 +33,8 @@ from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
 
+MAX_HELD_TICKS = 10  # consecutive ticks the last command may be reused when no QP converges
+
 
 @dataclass
 class RunOptions:
@@ -116,6 +118,9 @@ class Runner:
         self.min_self_distance = math.inf
         self.unwanted: list[dict[str, Any]] = []
         self.max_tilt_deg = 0.0
+        self.last_solution: Any = None
+        self.failed_in_a_row = 0
+        self.held_ticks = 0
         self.min_base_height = math.inf
 
     # -------------------------------------------------------------------------------- summary
@@ -146,6 +151,7 @@ class Runner:
             "max_base_tilt_deg": self.max_tilt_deg,
             "qp_relaxed_ticks": ctx.stack.relaxed_ticks,
             "qp_softened_ticks": ctx.stack.softened_ticks,
+            "qp_held_ticks": self.held_ticks,
             "qp_inexact_ticks": getattr(ctx.stack.solver, "inexact", 0),
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
@@ -268,9 +274,16 @@ class Runner:
                 continue
             try:
                 sol = ctx.stack.solve(ctx.state)
+                self.failed_in_a_row = 0
             except QPError as exc:
-                machine.abort(f"infeasible QP in {machine.state}: {exc}")
-                return "failed", ctx.failure_reason
+                # even the softened QP did not converge: keep the last command for a few ticks
+                self.failed_in_a_row += 1
+                self.held_ticks += 1
+                if self.last_solution is None or self.failed_in_a_row > MAX_HELD_TICKS:
+                    machine.abort(f"infeasible QP in {machine.state}: {exc}")
+                    return "failed", ctx.failure_reason
+                sol = self.last_solution
+            self.last_solution = sol
             q_next, v_next = integrate(robot.model, ctx.state.q, ctx.state.v, sol.qdd, dt)
             t2 = time.perf_counter()
             if ctx.on_lifter:

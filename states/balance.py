@@ -67,8 +67,8 @@ def release_contact(ctx: Context, link: str) -> None:
 
 
 def finish_release(ctx: Context, link: str) -> None:
-    """After the hand-off: switch the link's damper pair with the surface's body back on."""
+    """After the hand-off: the link lifts off, facing the surface; its damper pair with the surface's
+    body comes back once it is clear (see ``TrackingState.update_tracking``)."""
     surface = ctx.releasing.pop(link, None)
     if surface is not None:
-        ctx.set_pair_enabled(link, surface, True)
-        ctx.lifting[link] = surface  # keeps facing the surface until clear of it
+        ctx.lifting[link] = surface

@@ -94,7 +94,7 @@ class TrackingState(State):
             if height > LIFT_OFF:
                 ctx.stack.remove_task(self.lift_normals.pop(name).name)
                 self._added.remove(f"{name}/lift_normal")
-                del ctx.lifting[name]
+                ctx.set_pair_enabled(name, ctx.lifting.pop(name), True)
 
     def teardown(self, ctx: Context) -> None:
         """Remove the trackers (and anything else added)."""

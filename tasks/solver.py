@@ -76,7 +76,7 @@ class ProxsuiteSolver:
             qp.settings.eps_abs = self.eps_abs
             qp.settings.eps_rel = 0.0
             qp.settings.max_iter = self.max_iter
-            qp.settings.max_iter_in = max(100, self.max_iter // 2)
+            qp.settings.max_iter_in = 100
             qp.settings.verbose = False
             qp.settings.initial_guess = px.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
             qp.init(problem.H, problem.g, A, b, C, lo, up, lb, ub)

@@ -106,7 +106,7 @@ class TaskStack:
         self.softened_ticks = 0
         # the fallback problems are rare and harder: a much larger iteration budget
         self._relaxed_solver: ProxsuiteSolver | QpsolversSolver = (
-            ProxsuiteSolver(max_iter=5000) if solver == "proxsuite" else make_solver(solver))
+            ProxsuiteSolver(max_iter=1000) if solver == "proxsuite" else make_solver(solver))
         self.fixed_base = False
         self.tasks: dict[str, Task] = {}
         self.contacts: dict[str, Contact] = {}
