@@ -82,10 +82,15 @@ class Stabilize(TrackingState):
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
         aligned = 2.0 * ctx.stabilize.angle_deg
         angle_now = math.degrees(math.acos(phi))
-        if not self.descending and angle_now <= aligned:
+        here = ctx.state.frame_pose(self.position_task.frame_id).translation
+        offset = here - self.target
+        in_plane = float(np.linalg.norm(offset - self.normal * (offset @ self.normal)))
+        if not self.descending and angle_now <= aligned and in_plane <= ctx.stabilize.distance:
+            # turned and above x_surf: go straight down (once touching, friction would stop any sliding)
             self.descending = True
             ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
-        lift = 0.0 if self.descending else float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0))
+        lift = 0.0 if self.descending else max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)),
+                                                 0.3)
         self.position_task.set_target(self.target + self.normal * (self.approach * max(lift, 0.0)))
         ok, distance, angle = self.positioned(ctx)
         if ok and ctx.clock.paused:
