@@ -91,6 +91,32 @@ def _graph(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _motion(args: argparse.Namespace) -> int:
+    from mcret.motion.files import export_csv, read_motion
+
+    options = {}
+    if args.units:
+        options["units"] = args.units
+    if args.up:
+        options["up"] = args.up
+    if args.skip_first:
+        options["skip_first"] = True
+    motion = read_motion(args.file, **options)
+    if args.action == "info":
+        info = motion.info()
+        if args.json:
+            print(json.dumps(info, indent=2))
+        else:
+            print(f"{info['file']}: {info['frames']} frames at {info['rate_hz']:g} Hz, {info['duration_s']:.3f} s, "
+                  f"{len(motion.segments)} segments, root {'moves' if info['root_moves'] else 'stays'}")
+        return EXIT_OK
+    if not args.csv:
+        print("mcret motion export: --csv OUT is required", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    print(export_csv(motion, args.csv))
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``mcret`` sub-command."""
     parser = argparse.ArgumentParser(prog="mcret", description=__doc__)
@@ -119,6 +145,16 @@ def build_parser() -> argparse.ArgumentParser:
     schema = sub.add_parser("schema", help="print the scenario JSON Schema (for yaml-language-server)")
     schema.add_argument("--markdown", action="store_true", help="print the field reference as Markdown instead")
     schema.set_defaults(func=_schema)
+
+    motion = sub.add_parser("motion", help="inspect or export a human motion file (.mvnx, .bvh)")
+    motion.add_argument("action", choices=["info", "export"])
+    motion.add_argument("file")
+    motion.add_argument("--json", action="store_true", help="info as JSON")
+    motion.add_argument("--csv", help="export: output CSV (time + every segment's position, metres, Z up)")
+    motion.add_argument("--units", choices=["m", "cm", "mm", "in"], help="BVH length unit (default cm)")
+    motion.add_argument("--up", choices=["y", "z"], help="BVH up axis (default y)")
+    motion.add_argument("--skip-first", action="store_true", help="BVH: drop the reference pose in frame 0")
+    motion.set_defaults(func=_motion)
 
     graph = sub.add_parser("graph", help="print a scenario's compiled state machine as a Mermaid diagram")
     graph.add_argument("scenario")

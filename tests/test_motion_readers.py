@@ -144,3 +144,25 @@ def test_real_samples_read_and_agree() -> None:
     # the same take exported twice: the right wrist joint (BVH) and the right hand origin (MVNX) agree
     np.testing.assert_allclose(bvh.positions[0, bvh.index("RightWrist")], v4.positions[0, v4.index("RightHand")],
                                atol=0.01)
+
+
+def test_motion_cli_info_and_export(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import csv
+    import json
+
+    from mcret.fsm.cli import main
+
+    path = tmp_path / "arm.bvh"
+    path.write_text(BVH)
+    assert main(["motion", "info", str(path), "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["frames"] == 2 and info["segments"] == ["Hips", "Arm", "Hand"] and info["root_moves"]
+    out = tmp_path / "arm.csv"
+    assert main(["motion", "export", str(path), "--csv", str(out)]) == 0
+    rows = list(csv.reader(out.open()))
+    assert rows[0][:4] == ["time", "Hips_x", "Hips_y", "Hips_z"] and len(rows) == 3
+    assert [float(v) for v in rows[1][1:4]] == pytest.approx([0.0, 0.0, 0.9])
+    bad = tmp_path / "arm.txt"
+    bad.write_text("x")
+    assert main(["motion", "info", str(bad)]) == 2
+    assert "unknown motion format" in capsys.readouterr().err
