@@ -48,7 +48,6 @@ class Contact:
             cols.append(np.vstack([g, np.cross(corner[:, None].T, g.T).T]))
         self.W_local = np.hstack(cols)  # (6, 4 * n_generators), surface frame, about the origin
         self.n_forces = self.W_local.shape[1]
-        self.normal_component = float(-g[2, 0])
         self.release_ticks_total = 0
         self.release_ticks_left = 0
         self.release_bound = math.inf
