@@ -33,7 +33,7 @@ from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
 
-MAX_HELD_TICKS = 10  # consecutive ticks the last command may be reused when no QP converges
+MAX_HELD_TICKS = 20  # consecutive ticks the last command may be reused when no QP converges
 
 
 @dataclass

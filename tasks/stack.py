@@ -21,7 +21,9 @@ Collision rows (8) are hard. Where they conflict with the torque or joint limits
 the tick is solved again with a non-negative slack on each collision row, weighted ``slack_weight`` in
 the cost: the smallest violation of the damper that the limits allow. If that is still infeasible (a
 measured state the model cannot follow, e.g. a contact slipping in simulation), every row except the
-floating-base dynamics is softened the same way, the box bounds staying hard, which is always feasible.
+floating-base dynamics is softened the same way, the box bounds staying hard, which is always feasible;
+should the solver still not converge on it, the contact rows go into the cost and the other rows are
+dropped (the backend clips torques to their limits).
 Such ticks are counted (``relaxed_ticks``, ``softened_ticks``) and flagged in the solution, so a run
 reports them.
 
@@ -104,9 +106,9 @@ class TaskStack:
         self.slack_weight = slack_weight
         self.relaxed_ticks = 0
         self.softened_ticks = 0
-        # the fallback problems are rare and harder: a much larger iteration budget
+        # the fallback problems: their own solver (other dimensions, no warm start to disturb)
         self._relaxed_solver: ProxsuiteSolver | QpsolversSolver = (
-            ProxsuiteSolver(max_iter=1000) if solver == "proxsuite" else make_solver(solver))
+            ProxsuiteSolver(max_iter=200) if solver == "proxsuite" else make_solver(solver))
         self.fixed_base = False
         self.tasks: dict[str, Task] = {}
         self.contacts: dict[str, Contact] = {}
@@ -343,7 +345,10 @@ class TaskStack:
                     x = self._relaxed_solver.solve(relaxed_problem(problem, n_coll, self.slack_weight))
                     self.relaxed_ticks += 1
                 except QPError:
-                    x = self._relaxed_solver.solve(softened_problem(problem, self.slack_weight))
+                    try:
+                        x = self._relaxed_solver.solve(softened_problem(problem, 1e5))
+                    except QPError:  # last resort: contacts in the cost, only the base dynamics hard
+                        x = self._relaxed_solver.solve(minimal_problem(problem, 1e4))
                     self.softened_ticks += 1
                 x = x[: problem.shape[0]]
             relaxed = True
@@ -432,6 +437,19 @@ def softened_problem(problem: QPProblem, weight: float) -> QPProblem:
     ub = np.concatenate([problem.ub, np.full(k, np.inf)])
     return QPProblem(H, g, A, problem.b[:6], C, lo, up, lb, ub, problem.layout, problem.mode, problem.JtW,
                      problem.Z, problem.qdd_offset)
+
+
+def minimal_problem(problem: QPProblem, contact_weight: float) -> QPProblem:
+    """The 6 floating-base dynamics rows and the box bounds kept; the contact rows as a cost term
+    ``contact_weight·‖A_c x − b_c‖²``; every inequality row dropped (the backend clips torques). Always
+    feasible and well conditioned: the last resort of a tick."""
+    n = problem.H.shape[0]
+    Ac, bc = problem.A[6:], problem.b[6:]
+    H = problem.H + contact_weight * (Ac.T @ Ac)
+    g = problem.g - contact_weight * (Ac.T @ bc)
+    return QPProblem(H, g, problem.A[:6], problem.b[:6], np.zeros((0, n)), np.zeros(0), np.zeros(0),
+                     problem.lb, problem.ub, problem.layout, problem.mode, problem.JtW, problem.Z,
+                     problem.qdd_offset)
 
 
 def relaxed_problem(problem: QPProblem, n_coll: int, weight: float) -> QPProblem:

@@ -130,3 +130,16 @@ def test_softened_problem_solves_an_inconsistent_problem(robot: RobotModel) -> N
     # the two contradictory rows (1 apart) share the violation equally: residuals +0.5 and −0.5
     assert bad.A[6] @ x - bad.b[6] == pytest.approx(0.5, abs=1e-3)
     assert bad.A[-1] @ x - bad.b[-1] == pytest.approx(-0.5, abs=1e-3)
+
+
+def test_minimal_problem_is_solvable_and_keeps_base_dynamics(robot: RobotModel) -> None:
+    from mcret.tasks.solver import ProxsuiteSolver
+    from mcret.tasks.stack import minimal_problem
+
+    stack, state = _standing_stack(robot, "reduced", hands=True)
+    hard = stack.build(state)
+    x = ProxsuiteSolver().solve(minimal_problem(hard, 1e4))
+    assert np.max(np.abs(hard.A[:6] @ x - hard.b[:6])) < 1e-6
+    assert np.all(x >= hard.lb - 1e-7)
+    # with the contact rows in the cost, the contacts are (nearly) held
+    assert np.max(np.abs(hard.A[6:] @ x - hard.b[6:])) < 0.05
