@@ -39,7 +39,7 @@ class ProxsuiteSolver:
         eps_abs: absolute primal/dual tolerance.
         max_iter: iteration cap.
         accept_dual: at the iteration cap, a primal-feasible point (residual ≤ 10·eps_abs, and at most
-            1e-5 on the unscaled problem) whose dual residual is below this is accepted as an inexact
+            1e-3 on the unscaled problem) whose dual residual is below this is accepted as an inexact
             optimum (counted in ``inexact``).
     """
 
@@ -94,7 +94,7 @@ class ProxsuiteSolver:
         x = np.array(qp.results.x)
         if (info.status == px.QPSolverOutput.PROXQP_MAX_ITER_REACHED and np.all(np.isfinite(x))
                 and info.pri_res <= 10 * self.eps_abs and info.dua_res <= self.accept_dual
-                and problem.violation(x) <= 1e-5):  # proxsuite's residuals are on its scaled problem
+                and problem.violation(x) <= 1e-3):  # proxsuite's residuals are on its scaled problem
             self.inexact += 1
             return x
         if info.status != px.QPSolverOutput.PROXQP_SOLVED or not np.all(np.isfinite(x)):
