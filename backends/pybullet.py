@@ -31,7 +31,7 @@ from mcret.scene import Scene
 
 
 @contextmanager
-def _quiet_stdout() -> Iterator[None]:
+def _quiet_c_output() -> Iterator[None]:
     """PyBullet prints from C to file descriptors 1 and 2 (its build banner, URDF warnings): send both
     to /dev/null meanwhile."""
     sys.stdout.flush()
@@ -64,7 +64,7 @@ class PybulletBackend:
 
     def __init__(self, physics_dt: float = 0.001, control: str = "torque", kp: float = 0.0, kd: float = 0.0,
                  gui: bool = False) -> None:
-        with _quiet_stdout():  # its import prints a build banner from C
+        with _quiet_c_output():  # its import prints a build banner from C
             import pybullet
 
         if control not in ("torque", "position"):
@@ -83,13 +83,13 @@ class PybulletBackend:
         p = self.p
         self.robot, self.dt = robot, dt
         self.substeps = round(dt / self.physics_dt)
-        with _quiet_stdout():
+        with _quiet_c_output():
             self.client = p.connect(p.GUI if self.gui else p.DIRECT)
         cid = self.client
         p.setGravity(0, 0, -9.81, physicsClientId=cid)
         p.setTimeStep(self.physics_dt, physicsClientId=cid)
         self._urdf = simulator_urdf(robot)
-        with _quiet_stdout():
+        with _quiet_c_output():
             self.body = p.loadURDF(str(self._urdf), basePosition=list(q0[:3]), baseOrientation=list(q0[3:7]),
                                    flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=cid)
         n = p.getNumJoints(self.body, physicsClientId=cid)

@@ -4,7 +4,8 @@
   robot module's self-collision pairs, hands moving on circles.
 - ``dynamic_2_contacts``: QP (13), both feet in contact, CoM, posture, hands tracking circles, the
   self-collision pairs.
-- ``dynamic_4_contacts``: QP (13), feet + both palms on a table, CoM, posture, the self-collision pairs.
+- ``dynamic_4_contacts``: QP (13), feet + both hands (their contact edge) on a table, CoM, posture,
+  the self-collision pairs.
 
 The state is integrated from the QP's own q̈ (no simulator), so each problem is a realistic sequence of
 warm-started solves.
@@ -16,6 +17,7 @@ import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -116,11 +118,12 @@ def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
     return _run(robot, stack, state, ticks, warmup, _circles(hands))
 
 
-FORMULATION = {"value": "reduced"}  # set by run() for each formulation measured
+Formulation = Literal["reduced", "full", "nullspace"]
 
 
-def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str]) -> TaskStack:
-    stack = TaskStack(robot, dt=DT, mode="dynamic", formulation=FORMULATION["value"])
+def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str],
+                   formulation: Formulation = "reduced") -> TaskStack:
+    stack = TaskStack(robot, dt=DT, mode="dynamic", formulation=formulation)
     stack.set_collisions(CollisionAvoidance(robot, robot.module.self_collisions))
     for surface in contacts:
         stack.add_contact(Contact(surface, robot.surface(surface)))
@@ -132,16 +135,17 @@ def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str]) ->
     return stack
 
 
-def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
+def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int,
+                       formulation: Formulation = "reduced") -> Timings:
     """QP (13) on both feet, hands tracking circles."""
     state = RobotState(robot)
-    stack = _dynamic_stack(robot, state, list(FEET.values()))
+    stack = _dynamic_stack(robot, state, list(FEET.values()), formulation)
     hands = _link_tasks(robot, stack, state, HANDS, 40.0, 1000.0)
     return _run(robot, stack, state, ticks, warmup, _circles(hands))
 
 
 def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> RobotState:
-    """Half-sitting with both palms put flat on a table top by the kinematic QP (fixed base)."""
+    """Half-sitting with both hand contact surfaces put flat on a table top by the kinematic QP (fixed base)."""
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     stack.set_fixed_base(True)
@@ -160,10 +164,11 @@ def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> Robot
     return state
 
 
-def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
-    """QP (13) on both feet and both palms on a table."""
+def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int,
+                       formulation: Formulation = "reduced") -> Timings:
+    """QP (13) on both feet and both hands on a table."""
     state = hands_on_table_state(robot)
-    stack = _dynamic_stack(robot, state, [*FEET.values(), *HANDS.values()])
+    stack = _dynamic_stack(robot, state, [*FEET.values(), *HANDS.values()], formulation)
     com = stack.tasks["com"]
     assert isinstance(com, CoMTask)
     centre = com.target.copy()
@@ -174,7 +179,7 @@ def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int) -> Timings:
     return _run(robot, stack, state, ticks, warmup, sway)
 
 
-PROBLEMS = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
+PROBLEMS: dict[str, Callable[..., Timings]] = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
             "dynamic_4_contacts": dynamic_4_contacts}
 
 
@@ -193,10 +198,7 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
     for name, fn in PROBLEMS.items():
         if only and name not in only:
             continue
-        FORMULATION["value"] = "reduced"
         results[name] = fn(robot, ticks, warmup).summary()
         if name.startswith("dynamic"):
-            FORMULATION["value"] = "nullspace"
-            results[f"{name}/nullspace"] = fn(robot, ticks, warmup).summary()
-            FORMULATION["value"] = "reduced"
+            results[f"{name}/nullspace"] = fn(robot, ticks, warmup, "nullspace").summary()
     return results

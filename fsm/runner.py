@@ -118,6 +118,8 @@ class Runner:
         self.min_self_distance = math.inf
         self.unwanted: list[dict[str, Any]] = []
         self.max_tilt_deg = 0.0
+        pairs = self.ctx.collisions.pairs if self.ctx.collisions is not None else []
+        self.self_pairs = [k for k, p in enumerate(pairs) if p.body2 in robot.collision_body_names]
         self.last_solution: Any = None
         self.failed_in_a_row = 0
         self.held_ticks = 0
@@ -170,11 +172,9 @@ class Runner:
                 return f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m"
             if tilt > self.failure.tilt_max_deg:
                 return f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°"
-        if ctx.collisions is not None:
+        if ctx.collisions is not None and self.self_pairs:
             d = ctx.collisions.distances()
-            own = [k for k, p in enumerate(ctx.collisions.pairs) if p.body2 in self.robot.collision_body_names]
-            if own:
-                self.min_self_distance = min(self.min_self_distance, float(d[own].min()))
+            self.min_self_distance = min(self.min_self_distance, float(d[self.self_pairs].min()))
         allowed = self._allowed_links()
         for c in measured.contacts:
             if c.link not in allowed.get(c.body, set()):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from mcret.robots.state import RobotState
 from mcret.states.balance import enter_dynamic_mode
 from mcret.states.base import State
 from mcret.states.context import Context
@@ -39,11 +40,14 @@ class Init(State):
         g = ctx.gains.init
         base = ctx.robot.base_frame_id
         self.link_tasks = {}
+        half_sitting = RobotState(ctx.robot)  # where untracked links go (e.g. feet without a track)
         for name, link in ctx.links.items():
             task = PositionTask(f"{name}/init", link.frame_id, relative_to=base, stiffness=g.stiffness,
                                 damping=g.damping, weight=g.weight)
-            p_world, _, _ = ctx.reference(name, 0.0) if link.track else (self._half_sitting(ctx, name),
-                                                                           None, None)
+            if link.track:
+                p_world = ctx.reference(name, 0.0)[0]
+            else:
+                p_world = half_sitting.frame_pose(link.frame_id).translation.copy()
             nominal = ctx.nominal_base
             task.set_target(nominal.rotation.T @ (p_world - nominal.translation))
             self.link_tasks[name] = task
@@ -56,12 +60,6 @@ class Init(State):
         gp = ctx.gains.init_posture
         self.add_task(ctx, PostureTask("init/posture", ctx.robot.nv, ctx.robot.half_sitting(),
                                        stiffness=gp.stiffness, weight=gp.weight))
-
-    def _half_sitting(self, ctx: Context, name: str) -> np.ndarray:
-        from mcret.robots.state import RobotState
-
-        ref = RobotState(ctx.robot)
-        return ref.frame_pose(ctx.links[name].frame_id).translation.copy()
 
     def errors(self, ctx: Context) -> dict[str, float]:
         """Position error [m] of every link task."""

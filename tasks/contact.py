@@ -78,13 +78,6 @@ class Contact:
         out[3:] = R @ self.W_local[3:]
         return out
 
-    def corner_forces(self, state: RobotState, f: np.ndarray) -> np.ndarray:
-        """(4, 3) world-frame force at each corner [N] from the coefficients f."""
-        R = state.frame_pose(self.frame_id).rotation
-        k = self.n_forces // 4
-        G = self.W_local[:3, :k]
-        return (R @ (G @ f.reshape(4, k).T)).T
-
     def world_corners(self, state: RobotState) -> np.ndarray:
         """(4, 3) corner positions in the world [m]."""
         pose = state.frame_pose(self.frame_id)
