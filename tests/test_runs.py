@@ -19,7 +19,7 @@ from mcret.scene import Scene
 
 TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 
-# The full scenario runs on PyBullet (22 s each) succeed in most runs but not all yet (about 85 % measured:
+# The full scenario runs on PyBullet (22 s each) succeed in most runs but not all yet (7 of 11 measured:
 # numerically identical inputs diverge, see the issue notes); they are opt-in so the suite stays
 # deterministic: MCRET_SCENARIO_RUNS=1 python -m pytest tests/test_runs.py
 scenario_runs = pytest.mark.skipif(os.environ.get("MCRET_SCENARIO_RUNS") != "1",
