@@ -31,11 +31,10 @@ class RobotState:
         self.data = robot.model.createData()
         self.q = robot.half_sitting()
         self.v = np.zeros(robot.nv)
-        self._zero = np.zeros(robot.nv)
         self._cache: dict[tuple[str, int], np.ndarray] = {}
         self._com: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._M: np.ndarray | None = None
-        self._lower = np.tril_indices(robot.nv, -1)
+        self._lower = np.tri(robot.nv, k=-1, dtype=bool)  # strictly lower triangle
         self.update(self.q, self.v)
 
     def update(self, q: np.ndarray, v: np.ndarray) -> None:
@@ -97,7 +96,8 @@ class RobotState:
     # ------------------------------------------------------------------------------------------ CoM
     def _com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         if self._com is None:
-            pin.centerOfMass(self.model, self.data, self.q, self.v, self._zero, False)
+            # from the kinematics computeAllTerms left in data (data.a is the acceleration at q̈ = 0)
+            pin.centerOfMass(self.model, self.data, pin.KinematicLevel.ACCELERATION, False)
             self._com = (self.data.com[0].copy(), self.data.vcom[0].copy(), self.data.acom[0].copy(),
                          self.data.Jcom)
         return self._com
@@ -128,7 +128,7 @@ class RobotState:
         """(nv, nv) joint-space inertia matrix M(q), symmetric."""
         if self._M is None:
             M = self.data.M  # computeAllTerms fills the upper triangle
-            M[self._lower] = M.T[self._lower]
+            np.copyto(M, M.T, where=self._lower)
             self._M = M
         return self._M
 

@@ -85,3 +85,13 @@ class Task(ABC):
         s = np.sqrt(self.weight * self.dim_weights)
         r = self.desired_acceleration(state) - self.compute_drift(state)
         return s[:, None] * J, s * r
+
+    def add_to_cost(self, state: RobotState, H: np.ndarray, g: np.ndarray) -> None:
+        """Accumulate the task's cost into the QP cost ``½ q̈ᵀ H q̈ + gᵀ q̈`` (in place).
+
+        ‖A q̈ − r‖² = q̈ᵀ(AᵀA)q̈ − 2(Aᵀr)ᵀq̈ + const, i.e. H += AᵀA and g −= Aᵀr up to the factor 2 that
+        every task shares. Tasks with a sparse Jacobian override this to skip the dense product.
+        """
+        A, r = self.least_squares(state)
+        H += A.T @ A
+        g -= A.T @ r

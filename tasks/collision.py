@@ -104,7 +104,9 @@ class CollisionAvoidance:
                 pts = np.array([g1.geometry.point(i) for i in range(g1.geometry.num_points)])
                 in_joint = (g1.placement.rotation @ pts.T).T + g1.placement.translation
                 self._box_pairs[k] = (in_joint, g2.placement, np.array(g2.geometry.halfSide), g1.parentJoint)
-        self.n_rows = sum(box_points + 1 if k in self._box_pairs else 1 for k in range(len(self.pairs)))
+        counts = [box_points + 1 if k in self._box_pairs else 1 for k in range(len(self.pairs))]
+        self.n_rows = sum(counts)
+        self._first_row = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(int)  # each pair's first row
         self.gdata = pin.GeometryData(self.geom)
         for req in self.gdata.distanceRequests:
             req.enable_signed_distance = True
@@ -215,14 +217,12 @@ class CollisionAvoidance:
         """
         Jd = np.zeros((self.n_rows, state.model.nv))
         lower = np.full(self.n_rows, -np.inf)
-        row = 0
-        for k, (j1, j2) in enumerate(self._joints):
-            count = self.box_points + 1 if k in self._box_pairs else 1
-            if not self.enabled[k] or self._distances[k] >= self.d_i[k]:
-                self._active[k] = False
-                self.xi_active[k] = self.xi[k]
-                row += count
-                continue
+        near = self.enabled & (self._distances < self.d_i)
+        self._active &= near  # pairs beyond d_i (or disabled) go back to the configured ξ
+        self.xi_active[~near] = self.xi[~near]
+        for k in np.flatnonzero(near).tolist():
+            j1, j2 = self._joints[k]
+            row = self._first_row[k]
             witness = self.reading(k)
             candidates: list[PairReading | None] = [witness]
             if k in self._box_pairs:  # vertex rows, less those that repeat the witness row
@@ -244,7 +244,6 @@ class CollisionAvoidance:
             for r, J, d_dot, drift, ratio in points:
                 Jd[row + r] = J
                 lower[row + r] = (-self.xi_active[k] * ratio - d_dot) / dt - drift
-            row += count
         return Jd, lower
 
 

@@ -48,6 +48,7 @@ class Contact:
             cols.append(np.vstack([g, np.cross(corner[:, None].T, g.T).T]))
         self.W_local = np.hstack(cols)  # (6, 4 * n_generators), surface frame, about the origin
         self.n_forces = self.W_local.shape[1]
+        self._W_halves = self.W_local.reshape(2, 3, self.n_forces)
         self.release_ticks_total = 0
         self.release_ticks_left = 0
         self.release_bound = math.inf
@@ -73,10 +74,7 @@ class Contact:
     def wrench_matrix(self, state: RobotState) -> np.ndarray:
         """(6, n_forces) map from force coefficients to the wrench at the surface origin, world axes."""
         R = state.frame_pose(self.frame_id).rotation
-        out = np.empty_like(self.W_local)
-        out[:3] = R @ self.W_local[:3]
-        out[3:] = R @ self.W_local[3:]
-        return out
+        return np.matmul(R, self._W_halves).reshape(6, self.n_forces)  # force and moment rows rotated by R
 
     def world_corners(self, state: RobotState) -> np.ndarray:
         """(4, 3) corner positions in the world [m]."""

@@ -27,7 +27,7 @@ class QPError(RunFailed):
 
 
 def _finite(a: np.ndarray) -> np.ndarray:
-    return np.clip(a, -_BIG, _BIG)
+    return np.minimum(np.maximum(a, -_BIG), _BIG)  # np.clip's wrapper costs more than the work here
 
 
 class ProxsuiteSolver:

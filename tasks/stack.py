@@ -40,7 +40,7 @@ from dataclasses import dataclass
 from typing import Literal, TypeVar
 
 import numpy as np
-from scipy.linalg import lapack, solve_triangular
+from scipy.linalg import lapack
 
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
@@ -114,6 +114,7 @@ class TaskStack:
         self.contacts: dict[str, Contact] = {}
         self.collisions: CollisionAvoidance | None = None
         self.last_forces: dict[str, np.ndarray] = {}
+        self._wrench_maps: dict[str, np.ndarray] = {}  # this tick's W of each contact (world axes)
         self.last_problem: QPProblem | None = None
 
     # ------------------------------------------------------------------------------ configuration
@@ -169,12 +170,10 @@ class TaskStack:
 
     # ------------------------------------------------------------------------------------ building
     def _task_cost(self, state: RobotState, nv: int) -> tuple[np.ndarray, np.ndarray]:
-        if not self.tasks:
-            return np.zeros((nv, nv)), np.zeros(nv)
-        parts = [t.least_squares(state) for t in self.tasks.values()]
-        A = np.vstack([p[0] for p in parts])
-        r = np.concatenate([p[1] for p in parts])
-        return A.T @ A, -(A.T @ r)
+        H, g = np.zeros((nv, nv)), np.zeros(nv)
+        for task in self.tasks.values():
+            task.add_to_cost(state, H, g)
+        return H, g
 
     def build(self, state: RobotState) -> QPProblem:
         """Assemble the QP at ``state`` (the caller has run ``state.update``)."""
@@ -188,8 +187,10 @@ class TaskStack:
         robot, nv, dt = self.robot, self.robot.nv, self.dt
         dynamic = self.mode == "dynamic"
         contacts = list(self.contacts.values())
+        self._wrench_maps = {}
         Hqq, gq = self._task_cost(state, nv)
-        Hqq[np.arange(nv), np.arange(nv)] += self.qdd_regularization
+        diagonal = np.einsum("ii->i", Hqq)  # a writable view
+        diagonal += self.qdd_regularization
         lb = np.full(nv, -np.inf)
         ub = np.full(nv, np.inf)
         if self.fixed_base:
@@ -208,7 +209,8 @@ class TaskStack:
             Jc[6 * i:6 * i + 6] = J
             bc[6 * i:6 * i + 6] = -state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id)
             if dynamic:
-                np.matmul(J.T, c.wrench_matrix(state), out=JtW[:, col:col + c.n_forces])
+                W = self._wrench_maps[c.name] = c.wrench_matrix(state)
+                np.matmul(J.T, W, out=JtW[:, col:col + c.n_forces])
                 f_ub[col:col + c.n_forces] = c.force_upper_bound()
                 col += c.n_forces
         if self.collisions is not None and len(self.collisions):
@@ -373,7 +375,7 @@ class TaskStack:
             shift = nv - nacc
             for name, sl in layout.forces.items():
                 forces[name] = x[sl.start - shift:sl.stop - shift].copy()
-                wrenches[name] = self.contacts[name].wrench_matrix(state) @ forces[name]
+                wrenches[name] = self._wrench_maps[name] @ forces[name]
         self.last_forces = dict(forces)
         for c in list(self.contacts.values()):
             if c.releasing:
@@ -396,14 +398,15 @@ def contact_null_space(Jc: np.ndarray, bc: np.ndarray) -> tuple[np.ndarray, np.n
     if k < nv:
         # Jcᵀ = Q R by Householder reflections (LAPACK geqrf); Q's last nv − k columns span the null space
         qr, tau, _, info = lapack.dgeqrf(Jc.T)
-        diag = np.abs(np.diag(qr[:k]))
+        diag = np.abs(qr.diagonal())
         if info == 0 and diag.min() > 1e-9 * diag.max():
             padded = np.zeros((nv, nv), order="F")
             padded[:, :k] = qr
             Q, _, info = lapack.dorgqr(padded, tau)
             if info == 0:
-                y = solve_triangular(qr[:k], bc, trans="T", check_finite=False)  # R₁ᵀ y = bc (upper part)
-                return Q[:, :k] @ y, Q[:, k:]
+                y, info = lapack.dtrtrs(qr[:k], bc, lower=0, trans=1)  # R₁ᵀ y = bc (R₁ upper triangular)
+                if info == 0:
+                    return Q[:, :k] @ y, Q[:, k:]
     U, S, Vt = np.linalg.svd(Jc)
     rank = int(np.sum(1e-9 * S[0] < S))
     return Vt[:rank].T @ ((U[:, :rank].T @ bc) / S[:rank]), Vt[rank:].T

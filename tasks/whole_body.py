@@ -61,3 +61,10 @@ class PostureTask(Task):
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         return np.zeros(self.dim)
+
+    def add_to_cost(self, state: RobotState, H: np.ndarray, g: np.ndarray) -> None:
+        """J = [0 I]: the cost adds w·ω on the actuated diagonal of H and −w·ω·τ̈ᵈ to g."""
+        w = self.weight * self.dim_weights
+        diagonal = np.einsum("ii->i", H)[6:]  # a writable view
+        diagonal += w
+        g[6:] -= w * self.desired_acceleration(state)
