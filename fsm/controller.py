@@ -71,7 +71,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     scene = build_scene(s)
     refs = references if references is not None else motion_references(s)
     state = RobotState(robot)
-    stack = TaskStack(robot, dt=s.dt, mode="kinematic", solver=s.solver, contact_gain=s.contact_gain)
+    stack = TaskStack(robot, dt=s.dt, mode="kinematic", solver=s.solver, contact_gain=s.contact_gain,
+                      formulation=s.formulation)
     pairs: list[CollisionPairSpec] = []
     if s.self_collisions == "robot":
         pairs += list(robot.module.self_collisions)

@@ -342,7 +342,8 @@ class Runner:
             com=ctx.state.com.copy(), link_pos=positions, link_ref=refs,
             in_contact=np.array([ctx.links[n].contact is not None for n in names]),
             qp_normal_force=forces, sim_normal_force=sim_forces,
-            build_time=sol.build_time, solve_time=sol.solve_time, relaxed=int(sol.relaxed),
+            build_time=sol.build_time, solve_time=sol.solve_time, iterations=sol.iterations,
+            relaxed=int(sol.relaxed),
         )
 
 

@@ -251,6 +251,7 @@ class Scenario(Strict):
         failure: when the run counts as failed (fall, unwanted contact).
         output: where run folders go.
         solver: ``proxsuite`` (native dense API) or a qpsolvers solver name.
+        formulation: how the dynamic QP is posed (see :mod:`mcret.tasks.stack`).
         mu: friction coefficient of the contact model (the friction cones of constraint 4).
     """
 
@@ -273,6 +274,10 @@ class Scenario(Strict):
     failure: FailureSpec = FailureSpec()
     output: OutputSpec = OutputSpec()
     solver: str = "proxsuite"
+    formulation: Literal["reduced", "nullspace", "full"] = Field(
+        "reduced", description="dynamic QP variables: reduced (q̈, f), nullspace (contact constraints "
+        "eliminated) or full (q̈, u, f): the same optimum at a different cost; reduced is the fastest in closed "
+        "loop (nullspace's basis changes every tick and defeats the solver's warm start)")
     mu: float = Field(0.7, gt=0, description="friction coefficient of the contact model")
     contact_gain: float = Field(50.0, gt=0, description="γ [1/s] of the stabilised contact constraint "
                                 "J q̈ + J̇q̇ = −γ J q̇: a measured contact velocity decays with time constant 1/γ")
