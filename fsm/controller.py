@@ -22,6 +22,7 @@ from mcret.states.context import (
     LinkRuntime,
     PhaseGains,
     References,
+    ReleaseParams,
     StabilizeParams,
 )
 from mcret.tasks.collision import CollisionAvoidance, box
@@ -100,7 +101,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                                             s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
                                             s.stabilize.handoff),
                   init=InitParams(s.init.tolerance, s.init.timeout, s.init.settle), mu=s.mu, dt=s.dt,
-                  collisions=collisions, nominal_base=nominal)
+                  collisions=collisions, nominal_base=nominal,
+                  release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))
     q0 = initial_configuration(robot, s)
     state.update(q0, np.zeros(robot.nv))
     return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides))

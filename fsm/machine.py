@@ -1,7 +1,9 @@
 """The retargeting state machine (Algorithm 1), compiled into a ``transitions`` Machine.
 
 The transition table reads like mc_rtc's ``[from, output, to]``; actions on transitions carry
-Algorithm 1's set updates (E1 ← E1 ∪ {e_j} after Stabilize, E1 ← E1 \\ {e_j} at a leave event).
+Algorithm 1's set updates (E1 ← E1 ∪ {e_j} after Stabilize, E1 ← E1 \\ {e_j} at a leave event, once the
+CoM is over the remaining support). A transition without a destination is internal: the state stays
+active (no teardown, no restart) and only the action runs.
 """
 
 from __future__ import annotations
@@ -30,14 +32,15 @@ class Transition:
 
     source: str
     output: str
-    dest: str
+    dest: str | None  # None: internal transition (the state stays active)
     action: str | None = None
 
 
 TRANSITIONS: tuple[Transition, ...] = (
     Transition("Init", "initialized", "Track", "start_clock"),
     Transition("Track", "approach", "Stabilize"),
-    Transition("Track", "leave", "Release", "remove_contact"),
+    Transition("Track", "leave", "Release"),
+    Transition("Release", "balanced", None, "remove_contact"),
     Transition("Track", "end", "Done"),
     Transition("Stabilize", "positioned", "Track", "add_contact"),
     Transition("Release", "released", "Track"),
@@ -154,8 +157,11 @@ class RetargetingMachine:
     def _remove_contact(self) -> None:
         ev = self.ctx.event
         assert ev is not None
+        release = self.states["Release"]
+        assert isinstance(release, Release)
         release_contact(self.ctx, ev.link)
         self._record("leave")
+        self.ctx.executed[-1].update({"com_margin_m": release.margin, "release_pause_s": round(release.waited, 6)})
 
 
 def mermaid() -> str:
@@ -163,6 +169,6 @@ def mermaid() -> str:
     lines = ["stateDiagram-v2", "    [*] --> Init"]
     for tr in TRANSITIONS:
         label = tr.output + (f" / {tr.action}" if tr.action else "")
-        lines.append(f"    {tr.source} --> {tr.dest}: {label}")
+        lines.append(f"    {tr.source} --> {tr.dest or tr.source}: {label}")
     lines += ["    Done --> [*]", "    Failed --> [*]"]
     return "\n".join(lines)

@@ -196,6 +196,20 @@ class StabilizeSpec(Strict):
     handoff: float = Field(0.1, ge=0, description="force hand-off time when a contact is released [s]")
 
 
+class ReleaseSpec(Strict):
+    """Before a contact is released, the CoM moves over the support that remains (time pauses at t_j).
+
+    Attributes:
+        com_margin: the CoM ground projection must be this far inside the remaining support polygon [m].
+        com_speed: ... and move slower than this [m/s].
+        timeout: the run fails if the CoM is not there this long after t_j [s].
+    """
+
+    com_margin: float = Field(0.03, ge=0, description="CoM distance inside the remaining support [m]")
+    com_speed: float = Field(0.05, gt=0, description="CoM ground speed below which it counts as settled [m/s]")
+    timeout: float = Field(3.0, gt=0, description="the run fails if the CoM is not there in time [s]")
+
+
 class InitSpec(Strict):
     """Kinematic initialisation on the lifter.
 
@@ -245,6 +259,7 @@ class Scenario(Strict):
         gains: gains per phase, or the name of a profile in ``gain_profiles``.
         events: contact changes η = (link, surface, t, enter/leave), in time order.
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
+        release: before a contact is removed, the CoM moves over the support that remains.
         init: kinematic initialisation on the lifter.
         collisions: robot–environment (or extra robot–robot) pairs for the collision damper (8).
         self_collisions: ``robot`` (the robot module's list), ``none``, or an explicit list.
@@ -268,6 +283,7 @@ class Scenario(Strict):
     gains: Gains | str = Gains()
     events: list[Event] = Field(default_factory=list)
     stabilize: StabilizeSpec = StabilizeSpec()
+    release: ReleaseSpec = ReleaseSpec()
     init: InitSpec = InitSpec()
     collisions: list[CollisionSpec] = Field(default_factory=list)
     self_collisions: Literal["robot", "none"] | list[CollisionSpec] = "robot"

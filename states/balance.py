@@ -41,11 +41,11 @@ def enter_dynamic_mode(ctx: Context) -> None:
     update_com_target(ctx)
 
 
-def update_com_target(ctx: Context) -> None:
-    """CoM ground projection → centre of the support hull of E1 (the height target stays)."""
+def update_com_target(ctx: Context, exclude: str | None = None) -> None:
+    """CoM ground projection → centre of the support hull of E1 (less ``exclude``); the height target stays."""
     com = ctx.stack.tasks.get(PREFIX + "com")
     if isinstance(com, CoMTask):
-        com.set_target(ctx.support_center())
+        com.set_target(ctx.support_center(exclude))
 
 
 def add_contact(ctx: Context, link: str, surface: str) -> None:

@@ -84,6 +84,15 @@ class StabilizeParams:
 
 
 @dataclass
+class ReleaseParams:
+    """Balance before a release (see the scenario's ``release`` block)."""
+
+    com_margin: float = 0.03
+    com_speed: float = 0.05
+    timeout: float = 3.0
+
+
+@dataclass
 class InitParams:
     """Initialisation settings (see the scenario's ``init`` block)."""
 
@@ -133,6 +142,7 @@ class Context:
     mu: float
     dt: float
     collisions: CollisionAvoidance | None = None
+    release: ReleaseParams = field(default_factory=ReleaseParams)
     clock: Clock = field(default_factory=Clock)
     next_event: int = 0
     control_time: float = 0.0
@@ -173,10 +183,16 @@ class Context:
             return p, np.zeros(3), np.zeros(3)
         return self.references.sample(track, t)
 
-    def support_center(self) -> np.ndarray:
-        """h[E1]: centre of the hull of the ground projections of the active contacts' corners (2,)."""
-        corners = [c.world_corners(self.state) for c in self.stack.contacts.values() if not c.releasing]
-        return polygon_centroid(support_polygon(np.vstack(corners)))
+    def support_hull(self, exclude: str | None = None) -> np.ndarray:
+        """Counter-clockwise vertices (k, 2) of the hull of the ground projections of the active contacts'
+        corners (releasing contacts and ``exclude`` left out)."""
+        corners = [c.world_corners(self.state) for c in self.stack.contacts.values()
+                   if not c.releasing and c.name != exclude]
+        return support_polygon(np.vstack(corners))
+
+    def support_center(self, exclude: str | None = None) -> np.ndarray:
+        """h[E1]: centre (2,) of :meth:`support_hull` [m]."""
+        return polygon_centroid(self.support_hull(exclude))
 
     def set_pair_enabled(self, link: str, surface: str, enabled: bool) -> None:
         """Enable or disable the damper between a link's body and the body holding a surface."""

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import itertools
 
+import numpy as np
 import pytest
 from scenario_factory import scenario_dict, write
 
@@ -16,6 +17,8 @@ from mcret.fsm.loader import load_scenario
 from mcret.robots import load_robot
 from mcret.states.context import Context
 from mcret.states.stabilize import Stabilize
+from mcret.tasks.contact import Contact
+from mcret.tasks.support import signed_margin, support_polygon
 
 PAUSE_TICKS = 7
 DT = 0.005
@@ -100,16 +103,18 @@ def test_machine_follows_algorithm_1(tmp_path, case):
     previous_event_t = 0.0
     for j, e in enumerate(events):
         if e["type"] == "enter":
-            # Stabilize starts at t_j − t_ε, or within two ticks of the previous event when that is later
-            assert e["t"] - 1.0 - 1e-9 <= entered_at[j] <= max(e["t"] - 1.0, previous_event_t) + 3 * DT
+            # Stabilize starts at t_j − t_ε, or within a few ticks of the previous event when that is later
+            # (a release takes one tick to find the CoM balanced and one for the zero-length hand-off)
+            assert e["t"] - 1.0 - 1e-9 <= entered_at[j] <= max(e["t"] - 1.0, previous_event_t) + 4 * DT
             # the clock stands exactly at t_j while the contact is positioned: PAUSE_TICKS ticks, the
             # last of which fires "positioned" (and is recorded in Track, with the clock running again)
             paused = [t for state, t, p in trace if p and state == "Stabilize"]
             assert paused.count(e["t"]) == PAUSE_TICKS - 1
         previous_event_t = e["t"]
-    # the clock only ever stands still at the t_j of an enter event
-    enter_times = {e["t"] for e in events if e["type"] == "enter"}
-    assert {t for _, t, p in trace if p} <= enter_times
+    # the clock only ever stands still at the t_j of an event (the CoM is over the feet here, so a
+    # release does not wait)
+    assert {t for _, t, p in trace if p} <= {e["t"] for e in events}
+    assert not [t for state, t, p in trace if p and state == "Release"]
     # time never runs backwards and never passes t_j of an enter before its contact exists
     clock = [t for _, t, _ in trace]
     assert all(b >= a - 1e-12 for a, b in itertools.pairwise(clock))
@@ -120,6 +125,51 @@ def test_leave_happens_at_t_j(tmp_path):
     _, _, trace, _, _ = run_machine(tmp_path, events, 5.0)
     first_release = next(t for state, t, _ in trace if state == "Release")
     assert 4.0 - 1e-9 <= first_release <= 4.0 + DT + 1e-9
+
+
+def test_release_waits_for_the_com_over_the_remaining_support(tmp_path):
+    """With a margin the feet cannot give, Release keeps the contact, holds the clock at t_j and times out."""
+    events = [ev("right_hand", 1.0, "enter"), ev("right_hand", 2.0, "leave")]
+    loaded = load_scenario(write(tmp_path, scenario_dict(events, end=3.0,
+                                                         release={"com_margin": 0.5, "timeout": 0.3})))
+    ctrl = build_controller(loaded, load_robot("jvrc1"), overrides={"Stabilize": PositionedAfter()})
+    ctx, machine = ctrl.ctx, ctrl.machine
+    waiting = []
+    for _ in range(3000):
+        machine.tick()
+        ctx.lower_request = False
+        if machine.state == "Release":
+            com = ctx.stack.tasks["balance/com"]
+            # the CoM aims at the centre of the feet alone while the hand still holds the table
+            assert np.allclose(com.target[:2], ctx.support_center(exclude="right_hand"))  # type: ignore[attr-defined]
+            assert "right_hand" in ctx.E1 and "right_hand" in ctx.stack.contacts
+            waiting.append((ctx.clock.t, ctx.clock.paused))
+        if machine.finished:
+            break
+    assert machine.state == "Failed"
+    assert machine.history == ["Init", "Track", "Stabilize", "Track", "Release", "Failed"]
+    assert "CoM is not over the remaining support" in (ctx.failure_reason or "")
+    # the tick that fired the leave event ran the clock on; from then on it stands at t_j
+    assert 2.0 <= waiting[0][0] <= 2.0 + DT + 1e-9
+    assert all(t == waiting[0][0] and paused for t, paused in waiting[1:])
+    assert 0.3 / DT <= len(waiting) <= 0.3 / DT + 2
+    assert [e["type"] for e in ctx.executed] == ["enter"]  # the leave never happened
+
+
+def test_release_removes_the_contact_once_balanced(tmp_path):
+    """With the CoM over the feet, the contact leaves E1 at t_j and its event records the CoM margin."""
+    events = [ev("right_hand", 1.0, "enter"), ev("right_hand", 2.0, "leave")]
+    ctx, machine, _, _, _ = run_machine(tmp_path, events, 3.0)
+    assert machine.state == "Done"
+    leave = ctx.executed[-1]
+    assert leave["type"] == "leave" and leave["release_pause_s"] == 0.0
+    margin = float(leave["com_margin_m"])  # type: ignore[arg-type]
+    # independent check: the half-sitting CoM against the feet polygon, computed here from the soles
+    robot = load_robot("jvrc1")
+    state = ctx.state
+    corners = np.vstack([Contact("f", robot.surface(n)).world_corners(state) for n in ("RightSole", "LeftSole")])
+    assert margin == pytest.approx(signed_margin(state.com[:2], support_polygon(corners)), abs=1e-9)
+    assert margin >= 0.03
 
 
 def test_stabilize_timeout_fails_the_run(tmp_path):
@@ -142,4 +192,4 @@ def test_mermaid_lists_every_transition():
 
     text = mermaid()
     for tr in TRANSITIONS:
-        assert f"{tr.source} --> {tr.dest}: {tr.output}" in text
+        assert f"{tr.source} --> {tr.dest or tr.source}: {tr.output}" in text
