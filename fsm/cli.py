@@ -85,7 +85,7 @@ def _graph(args: argparse.Namespace) -> int:
 
     loaded = load_scenario(args.scenario)
     print(mermaid())
-    events = loaded.scenario.events
+    events = loaded.events
     if events:
         print("%% contact events: " + ", ".join(f"{e.type} {e.link}@{e.surface} t={e.t}" for e in events))
     return EXIT_OK
@@ -114,6 +114,70 @@ def _motion(args: argparse.Namespace) -> int:
         print("mcret motion export: --csv OUT is required", file=sys.stderr)
         return EXIT_BAD_INPUT
     print(export_csv(motion, args.csv))
+    return EXIT_OK
+
+
+def _events(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from mcret.errors import InputError
+    from mcret.fsm.loader import extracted_events, human_points, load_scenario, scene_of
+    from mcret.fsm.scenario import FileMotion
+    from mcret.motion.events import DetectionParams, plot_timeline, surface_distance
+    from mcret.motion.files import read_motion
+    from mcret.motion.mapping import point_trajectory
+
+    loaded = load_scenario(args.scenario)
+    spec = loaded.scenario.motion
+    if not isinstance(spec, FileMotion):
+        raise InputError(f"{args.scenario}: the scenario's motion is not a motion file (motion: {{type: file}})")
+    options = {k: v for k, v in (("units", spec.units), ("up", spec.up)) if v is not None}
+    motion = read_motion(args.motion, **options, **({"skip_first": True} if spec.skip_first else {}))
+    if args.noise > 0:  # a robustness check: Gaussian noise on every segment position
+        rng = np.random.default_rng(args.seed)
+        motion.positions = motion.positions + rng.normal(0.0, args.noise, motion.positions.shape)
+    if not spec.recording:
+        raise InputError(f"{args.scenario}: motion.recording is empty: no surface to detect contacts with")
+    loaded.motion = motion
+    events = extracted_events(loaded, motion)
+    print(f"# {len(events)} contact events extracted from {args.motion} ({motion.times.size} frames, "
+          f"{motion.duration:.2f} s)")
+    print("events:")
+    for e in events:
+        print(f"  - {{link: {e.link}, surface: {e.surface}, t: {e.t:.3f}, type: {e.type}}}")
+    if args.plot:
+        surfaces = scene_of(spec.recording).surfaces
+        d = spec.detection
+        params = DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell)
+        distances = {(link, name): surface_distance(point_trajectory(motion, point), surface, params.edge_margin)
+                     for link, point in human_points(loaded).items() for name, surface in surfaces.items()}
+        from mcret.motion.events import ContactEvent
+
+        plot_timeline(args.plot, motion.times, distances,
+                      [ContactEvent(e.link, e.surface, e.t, e.type) for e in events], params)
+        print(f"# timeline: {args.plot}")
+    return EXIT_OK
+
+
+def _demo_motions(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mcret.fsm.loader import robot_base_and_sole
+    from mcret.motion import demo
+    from mcret.robots import load_robot
+
+    base, sole = robot_base_and_sole(load_robot(args.robot))
+    where = demo.placement(base, sole)
+    for make in (demo.table_motion, demo.hands_free_motion):
+        motion = make(where)
+        for path in demo.write_demo(motion, Path(args.out)):
+            print(path)
+        if motion.events:
+            print(f"#   {motion.name}: ground-truth events " + ", ".join(
+                f"{e['segment']} {e['type']} t={e['t']}" for e in motion.events))
+        if motion.recording:
+            print(f"#   {motion.name}: recording environment {json.dumps(motion.recording)}")
+    print(f"# human→robot scale (auto) for {args.robot}: {where.scale:.4f}")
     return EXIT_OK
 
 
@@ -155,6 +219,19 @@ def build_parser() -> argparse.ArgumentParser:
     motion.add_argument("--up", choices=["y", "z"], help="BVH up axis (default y)")
     motion.add_argument("--skip-first", action="store_true", help="BVH: drop the reference pose in frame 0")
     motion.set_defaults(func=_motion)
+
+    events = sub.add_parser("events", help="extract contact events from a motion file (YAML for a scenario)")
+    events.add_argument("motion", help="motion file (.mvnx, .bvh), read with the scenario's motion options")
+    events.add_argument("--scenario", required=True, help="scenario: links ↔ segments, recording surfaces")
+    events.add_argument("--plot", help="write a timeline PNG")
+    events.add_argument("--noise", type=float, default=0.0, help="add Gaussian noise [m] to positions (tests)")
+    events.add_argument("--seed", type=int, default=0, help="seed of --noise")
+    events.set_defaults(func=_events)
+
+    demo = sub.add_parser("demo-motions", help="write the demo human motions (MVNX + BVH)")
+    demo.add_argument("--out", default="scenarios/motions", help="output folder (default scenarios/motions)")
+    demo.add_argument("--robot", default="jvrc1", help="robot the motions are planned for (default jvrc1)")
+    demo.set_defaults(func=_demo_motions)
 
     graph = sub.add_parser("graph", help="print a scenario's compiled state machine as a Mermaid diagram")
     graph.add_argument("scenario")

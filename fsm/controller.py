@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
-from mcret.fsm.scenario import Gain, Scenario
+from mcret.fsm.scenario import FileMotion, Gain, Scenario
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
@@ -63,6 +63,14 @@ def initial_configuration(robot: RobotModel, scenario: Scenario) -> np.ndarray:
     return q
 
 
+def _track_name(s: Scenario, link: str) -> str:
+    """The reference track of a link: a keyframe track (``human`` or the link's name); for a motion file,
+    the link's own name (the references are per link, mapped from its human point)."""
+    if isinstance(s.motion, FileMotion):
+        return link
+    return s.links[link].human or link
+
+
 def build_controller(loaded: LoadedScenario, robot: RobotModel, references: References | None = None,
                      overrides: dict[str, State] | None = None) -> Controller:
     """Build the context and the machine of a scenario (no backend involved)."""
@@ -70,7 +78,7 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     if s.torque_limits:
         robot.set_torque_limits(s.torque_limits)
     scene = build_scene(s)
-    refs = references if references is not None else motion_references(s)
+    refs = references if references is not None else motion_references(loaded, robot)
     state = RobotState(robot)
     stack = TaskStack(robot, dt=s.dt, mode="kinematic", solver=s.solver, contact_gain=s.contact_gain,
                       formulation=s.formulation)
@@ -91,15 +99,16 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
         links[name] = LinkRuntime(name=name, surface=surface, frame_id=surface.frame_id,
                                   bodies=[b for b in (loi.frame, *loi.contact_links)
                                           if b in robot.collision_body_names],
-                                  track=(spec.human or name) if spec.track else None, contact=spec.contact)
-    events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in s.events]
+                                  track=_track_name(s, name) if spec.track else None, contact=spec.contact)
+    events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in loaded.events]
     hs = robot.module.half_sitting.base
     nominal = pin.SE3(pin.rpy.rpyToMatrix(np.asarray(hs.rpy, dtype=float)), np.asarray(hs.xyz, dtype=float))
     ctx = Context(robot=robot, state=state, stack=stack, scene=scene, references=refs, links=links,
                   events=events, gains=phase_gains(s),
                   stabilize=StabilizeParams(s.stabilize.t_epsilon, s.stabilize.completion.distance,
                                             s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
-                                            s.stabilize.handoff),
+                                            s.stabilize.handoff, s.stabilize.completion.touch,
+                                            s.stabilize.completion.press),
                   init=InitParams(s.init.tolerance, s.init.timeout, s.init.settle), mu=s.mu, dt=s.dt,
                   collisions=collisions, nominal_base=nominal,
                   release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))

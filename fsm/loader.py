@@ -2,15 +2,31 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from mcret import config
 from mcret.config import Document, Loc
 from mcret.errors import InputError, closest_names
-from mcret.fsm.scenario import KeyframeMotion, PlaneBody, Scenario
+from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario
+from mcret.motion.events import DetectionParams, extract_events
+from mcret.motion.files import read_motion
 from mcret.motion.keyframes import KeyframeReferences, KeyframeTrack
+from mcret.motion.mapping import (
+    HumanReferences,
+    SegmentPoint,
+    SmoothingSpec,
+    auto_scale,
+    point_trajectory,
+    resolve_point,
+)
+from mcret.motion.model import Motion
 from mcret.robots import load_robot
+from mcret.robots.model import RobotModel
 from mcret.robots.module import RobotModule
 from mcret.scene import Scene
 
@@ -23,6 +39,8 @@ class LoadedScenario:
     scenario: Scenario
     document: Document
     robot_module: RobotModule
+    motion: Motion | None = None  # the recorded human motion of a ``type: file`` motion
+    events: list[Event] = dataclasses.field(default_factory=list)  # the scenario's events, or those extracted (auto)
 
     @property
     def name(self) -> str:
@@ -50,8 +68,13 @@ class _Problems:
 
 def build_scene(scenario: Scenario) -> Scene:
     """The environment of a scenario as plain geometry."""
+    return scene_of(scenario.environment)
+
+
+def scene_of(bodies: dict[str, Body]) -> Scene:
+    """Plain geometry of environment bodies (the robot's environment, or the recording's)."""
     scene = Scene()
-    for name, body in scenario.environment.items():
+    for name, body in bodies.items():
         if isinstance(body, PlaneBody):
             scene.add_plane(name, body.height, body.friction, body.surface)
         else:
@@ -60,16 +83,92 @@ def build_scene(scenario: Scenario) -> Scene:
     return scene
 
 
-def motion_references(scenario: Scenario) -> KeyframeReferences:
-    """The scenario's motion source as link references (keyframes)."""
-    motion = scenario.motion
-    assert isinstance(motion, KeyframeMotion)
-    tracks = {name: KeyframeTrack([k.t for k in frames], [list(k.xyz) for k in frames])
-              for name, frames in motion.links.items()}
-    return KeyframeReferences(tracks, motion.end)
+def human_points(loaded: LoadedScenario) -> dict[str, SegmentPoint]:
+    """Link name → the human contact point driving it (links with a ``human`` segment)."""
+    assert loaded.motion is not None
+    return {name: resolve_point(loaded.motion, link.human, link.human_point, link.human_offset)
+            for name, link in loaded.scenario.links.items() if link.human is not None}
 
 
-def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _Problems) -> None:
+def motion_references(loaded: LoadedScenario, robot: RobotModel) -> KeyframeReferences | HumanReferences:
+    """The scenario's motion source as link references in the robot's world (track names: for keyframes
+    the track names, for a motion file the link names)."""
+    motion = loaded.scenario.motion
+    if isinstance(motion, KeyframeMotion):
+        tracks = {name: KeyframeTrack([k.t for k in frames], [list(k.xyz) for k in frames])
+                  for name, frames in motion.links.items()}
+        return KeyframeReferences(tracks, motion.end)
+    assert loaded.motion is not None
+    base, sole = robot_base_and_sole(robot)
+    scale = motion.scale if motion.scale != "auto" else auto_scale(loaded.motion, motion.pelvis, base[2] - sole,
+                                                                   motion.floor)
+    return HumanReferences(loaded.motion, human_points(loaded), base, scale, motion.pelvis, motion.relative_to,
+                           SmoothingSpec(motion.filter.window, motion.filter.order))
+
+
+def robot_base_and_sole(robot: RobotModel) -> tuple[np.ndarray, float]:
+    """Robot base position at half-sitting and the lowest sole corner height there [m]."""
+    from mcret.robots.state import RobotState
+
+    state = RobotState(robot)
+    soles = [s for s in robot.module.surfaces if "sole" in s.lower()] or list(robot.module.surfaces)
+    heights = []
+    for name in soles:
+        surface = robot.surface(name)
+        pose = state.frame_pose(surface.frame_id)
+        heights.append(float((pose.rotation @ surface.corners.T)[2].min() + pose.translation[2]))
+    return state.q[:3].copy(), min(heights)
+
+
+def extracted_events(loaded: LoadedScenario, motion: Motion | None = None) -> list[Event]:
+    """Run the contact-event extraction on the scenario's (or the given) motion."""
+    spec = loaded.scenario.motion
+    assert isinstance(spec, FileMotion)
+    motion = motion or loaded.motion
+    assert motion is not None
+    points = {name: point_trajectory(motion, point) for name, point in human_points(loaded).items()}
+    d = spec.detection
+    found, _ = extract_events(motion.times, motion.rate, points, scene_of(spec.recording).surfaces,
+                              DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell),
+                              SmoothingSpec(spec.filter.window, spec.filter.order))
+    return [Event(link=e.link, surface=e.surface, t=round(e.t, 3), type=e.type) for e in found]
+
+
+def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, surfaces: dict[str, str],
+                       problems: _Problems) -> float:
+    """Segments, points and recording surfaces named by a file motion exist; returns the motion's end."""
+    add = problems.add
+    if motion is None:
+        return float("inf")
+    if spec.pelvis not in motion.segments:
+        add(("motion", "pelvis"), f"the motion has no segment {spec.pelvis!r}", near=[spec.pelvis],
+            among=motion.segments)
+    for lname, link in s.links.items():
+        if link.human is None:
+            if link.track:
+                add(("links", lname), f"link {lname!r} is tracked but names no human segment (human: ...)", key=True)
+            continue
+        if link.human not in motion.segments:
+            add(("links", lname, "human"), f"the motion has no segment {link.human!r}", near=[link.human],
+                among=motion.segments)
+            continue
+        if link.human_point is not None and link.human_point not in motion.points.get(link.human, {}):
+            add(("links", lname, "human_point"), f"segment {link.human} has no point {link.human_point!r}",
+                near=[link.human_point], among=list(motion.points.get(link.human, {})))
+        if link.human_point is not None and link.human_offset is not None:
+            add(("links", lname, "human_offset"), "give human_point or human_offset, not both")
+    recorded = scene_of(spec.recording).surfaces
+    for name in recorded:
+        if name not in surfaces:
+            body = next(b for b, x in spec.recording.items()
+                        if name in ([x.surface] if isinstance(x, PlaneBody) else [f.name for f in x.surfaces]))
+            add(("motion", "recording", body), f"recording surface {name!r} is not a surface of the robot's "
+                "environment (the events name environment surfaces)", key=True, near=[name], among=list(surfaces))
+    return motion.duration
+
+
+def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _Problems,
+           recording_motion: Motion | None = None) -> None:
     add = problems.add
     # environment: surface names unique
     surfaces: dict[str, str] = {}
@@ -118,38 +217,15 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
                     key=True, near=[track], among=list(motion.links))
         end = motion.end if motion.end is not None else max((k[-1].t for k in motion.links.values() if k),
                                                              default=0.0)
-    else:  # pragma: no cover - other motion types come with the motion readers
-        end = float("inf")
-    # events: time order, link / surface exist, enter only when free, leave only when in contact
-    in_contact = {lname: link.contact for lname, link in s.links.items() if link.contact}
-    last_t = -1.0
-    for i, ev in enumerate(s.events):
-        loc = ("events", i)
-        if ev.t < last_t:
-            add((*loc, "t"), f"events must be in time order: t = {ev.t} comes after t = {last_t}")
-        last_t = max(last_t, ev.t)
-        if ev.t > end:
-            add((*loc, "t"), f"event at t = {ev.t} s is after the end of the motion ({end} s)")
-        if ev.link not in s.links:
-            add((*loc, "link"), f"unknown link {ev.link!r}", near=[ev.link], among=list(s.links))
-            continue
-        if ev.surface not in surfaces:
-            add((*loc, "surface"), f"unknown environment surface {ev.surface!r}", near=[ev.surface],
-                among=list(surfaces))
-            continue
-        if ev.type == "enter":
-            if ev.link in in_contact:
-                add((*loc, "type"), f"{ev.link} enters {ev.surface} at t = {ev.t} but is already in contact "
-                    f"with {in_contact[ev.link]}")
-            in_contact[ev.link] = ev.surface
-        else:
-            if in_contact.get(ev.link) != ev.surface:
-                now = in_contact.get(ev.link)
-                add((*loc, "type"), f"{ev.link} leaves {ev.surface} at t = {ev.t} but is "
-                    + (f"in contact with {now}" if now else "not in contact"))
-            in_contact.pop(ev.link, None)
-            if not in_contact:
-                add((*loc, "type"), f"after this event at t = {ev.t} no link is in contact")
+    else:
+        end = _check_motion_file(s, motion, recording_motion, surfaces, problems)
+    if s.events != "auto":
+        check_events(s, s.events, surfaces, end, problems)
+    elif not isinstance(motion, FileMotion):
+        add(("events",), "events: auto extracts the events from a motion file; this motion has none")
+    elif not motion.recording:
+        add(("motion", "recording"), "events: auto needs the recording environment (where the person touched "
+            "what) under motion.recording", key=True)
     # collisions
     bodies = set(robot.collision_bodies) | set(s.environment)
     for i, pair in enumerate(s.collisions):
@@ -182,6 +258,45 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
             add(("torque_limits", jname), f"torque limit must be > 0 N·m, got {value}")
 
 
+def check_events(s: Scenario, events: list[Event], surfaces: dict[str, str], end: float, problems: _Problems) -> None:
+    """Events in time order, on known links and surfaces; enter only when free, leave only when in contact."""
+    add = problems.add
+    in_contact = {lname: link.contact for lname, link in s.links.items() if link.contact}
+    last_t = -1.0
+    auto = s.events == "auto"
+    for i, ev in enumerate(events):
+
+        def at(key: str, i: int = i) -> Loc:  # an extracted event has no line of its own: point at `events`
+            return ("events",) if auto else ("events", i, key)
+
+        if ev.t < last_t:
+            add(at("t"), ("extracted " if auto else "") + f"events must be in time order: t = {ev.t} comes after "
+                f"t = {last_t}")
+        last_t = max(last_t, ev.t)
+        if ev.t > end:
+            add(at("t"), f"event at t = {ev.t} s is after the end of the motion ({end} s)")
+        if ev.link not in s.links:
+            add(at("link"), f"unknown link {ev.link!r}", near=[ev.link], among=list(s.links))
+            continue
+        if ev.surface not in surfaces:
+            add(at("surface"), f"unknown environment surface {ev.surface!r}", near=[ev.surface],
+                among=list(surfaces))
+            continue
+        if ev.type == "enter":
+            if ev.link in in_contact:
+                add(at("type"), f"{ev.link} enters {ev.surface} at t = {ev.t} but is already in contact "
+                    f"with {in_contact[ev.link]}")
+            in_contact[ev.link] = ev.surface
+        else:
+            if in_contact.get(ev.link) != ev.surface:
+                now = in_contact.get(ev.link)
+                add(at("type"), f"{ev.link} leaves {ev.surface} at t = {ev.t} but is "
+                    + (f"in contact with {now}" if now else "not in contact"))
+            in_contact.pop(ev.link, None)
+            if not in_contact:
+                add(at("type"), f"after this event at t = {ev.t} no link is in contact")
+
+
 def load_scenario(path: str | Path) -> LoadedScenario:
     """Read, validate and cross-check a scenario.
 
@@ -198,7 +313,38 @@ def load_scenario(path: str | Path) -> LoadedScenario:
         raise InputError(f"{doc.path}:{where}: robot: {exc}") from None
     module = robot.module
     problems = _Problems(doc)
-    _check(scenario, module, robot.joint_names + list(robot.locked_joints), problems)
+    motion = _read_motion(scenario, Path(path), doc)
+    _check(scenario, module, robot.joint_names + list(robot.locked_joints), problems, motion)
     if problems.messages:
         raise InputError("\n".join(problems.messages))
-    return LoadedScenario(Path(path), scenario, doc, module)
+    loaded = LoadedScenario(Path(path), scenario, doc, module, motion,
+                            list(scenario.events) if scenario.events != "auto" else [])
+    if scenario.events == "auto":
+        loaded.events = extracted_events(loaded)
+        surfaces = set(build_scene(scenario).surfaces)
+        check_events(scenario, loaded.events, {n: n for n in surfaces}, motion.duration if motion else math.inf,
+                     problems)
+        if problems.messages:
+            raise InputError("\n".join(problems.messages))
+    return loaded
+
+
+def _read_motion(scenario: Scenario, path: Path, doc: Document) -> Motion | None:
+    """Read a ``type: file`` motion (relative to the scenario file); errors name the scenario's line too."""
+    spec = scenario.motion
+    if not isinstance(spec, FileMotion):
+        return None
+    options: dict[str, object] = {}
+    if spec.units is not None:
+        options["units"] = spec.units
+    if spec.up is not None:
+        options["up"] = spec.up
+    if spec.skip_first:
+        options["skip_first"] = True
+    file = (path.parent / spec.file) if not Path(spec.file).is_absolute() else Path(spec.file)
+    try:
+        return read_motion(file, **options)
+    except InputError as exc:
+        pos = doc.where(("motion", "file"))
+        where = f"{pos.line}:{pos.column}" if pos else "1:1"
+        raise InputError(f"{doc.path}:{where}: motion.file: {exc}") from None

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Literal, TypeAlias
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from mcret.robots.module import CollisionPairSpec
 
@@ -120,7 +120,63 @@ class KeyframeMotion(Strict):
     # waypoint order is checked at load (fsm.loader), where each waypoint's line is known
 
 
-MotionSpec = Annotated[KeyframeMotion, Field(discriminator="type")]
+class FilterSpec(Strict):
+    """Savitzky–Golay smoothing of the mapped trajectories, which also gives the reference velocity and
+    acceleration (the feed-forward of eq. 9)."""
+
+    window: float = Field(0.25, gt=0, description="window length [s]")
+    order: int = Field(3, ge=1, le=6, description="polynomial order")
+
+
+class DetectionSpec(Strict):
+    """Thresholds of the contact-event extraction (``events: auto`` and ``mcret events``)."""
+
+    enter_distance: float = Field(0.02, gt=0, description="a contact starts below this distance [m]")
+    leave_distance: float = Field(0.03, gt=0, description="... and ends above this one [m] (hysteresis)")
+    max_speed: float = Field(0.3, gt=0, description="a contact starts only slower than this [m/s]")
+    min_dwell: float = Field(0.2, ge=0, description="shorter contacts and gaps are ignored [s]")
+
+    @model_validator(mode="after")
+    def _hysteresis(self) -> DetectionSpec:
+        if self.leave_distance < self.enter_distance:
+            raise ValueError("leave_distance must be at least enter_distance (hysteresis)")
+        return self
+
+
+class FileMotion(Strict):
+    """A recorded human motion (Xsens MVNX or BVH), mapped onto the robot.
+
+    Attributes:
+        file: the motion file, relative to the scenario file.
+        units: BVH length unit (default cm, as Xsens exports it); MVNX is always metres.
+        up: BVH up axis (default y).
+        skip_first: drop a BVH reference pose in frame 0.
+        scale: human → robot length scale, or ``auto`` (pelvis heights above the floor: robot base at
+            half-sitting over the human pelvis in the first frame).
+        pelvis: the human root segment the targets are relative to.
+        relative_to: ``initial_pelvis`` (the pelvis pose of the first frame) or ``pelvis`` (the current one).
+        floor: height of the floor in the recording frame [m].
+        filter: Savitzky–Golay smoothing / differentiation.
+        detection: contact-event extraction thresholds.
+        recording: the environment where the person was recorded (recording frame), surfaces named as
+            in the robot's ``environment``.
+    """
+
+    type: Literal["file"]
+    file: str
+    units: Literal["m", "cm", "mm", "in"] | None = None
+    up: Literal["y", "z"] | None = None
+    skip_first: bool = False
+    scale: Literal["auto"] | Annotated[float, Field(gt=0)] = "auto"
+    pelvis: str = "Pelvis"
+    relative_to: Literal["initial_pelvis", "pelvis"] = "initial_pelvis"
+    floor: float = 0.0
+    filter: FilterSpec = FilterSpec()
+    detection: DetectionSpec = DetectionSpec()
+    recording: dict[str, Body] = Field(default_factory=dict)
+
+
+MotionSpec = Annotated[KeyframeMotion | FileMotion, Field(discriminator="type")]
 
 
 class LinkSpec(Strict):
@@ -129,12 +185,16 @@ class LinkSpec(Strict):
     Attributes:
         robot_link: the robot module's link of interest (default: this entry's name).
         human: the human segment that drives it (MVN/BVH name), or the keyframe track name.
+        human_point: the segment's contact point, a named MVNX point (e.g. ``pRightHandPalm``).
+        human_offset: ... or an offset in the segment frame [m] (default: the segment origin).
         contact: environment surface the link is on at the start (E1), or none (E2).
         track: track the human while free (default true).
     """
 
     robot_link: str | None = None
     human: str | None = None
+    human_point: str | None = None
+    human_offset: Vec3 | None = None
     contact: str | None = None
     track: bool = True
 
@@ -178,14 +238,19 @@ class Event(Strict):
 
 
 class Completion(Strict):
-    """"Contact positioned": surface-centre distance [m] and normal angle [deg] below thresholds.
+    """"Contact positioned": surface-centre distance [m] and normal angle [deg] below thresholds, and the
+    surface touching (its centre at most ``touch`` [m] above the environment surface).
 
-    ``timeout`` [s]: the run fails if the contact is not positioned this long after t_j.
+    ``timeout`` [s]: the run fails if the contact is not positioned this long after t_j. While descending,
+    the link aims ``press`` [m] below the surface so that it reaches it with a small speed instead of
+    creeping towards it.
     """
 
     distance: float = Field(0.005, gt=0)
     angle_deg: float = Field(3.0, gt=0)
     timeout: float = Field(3.0, gt=0)
+    touch: float = Field(0.002, gt=0, description="the link counts as touching this close to the surface [m]")
+    press: float = Field(0.01, ge=0, description="the descent aims this far below the surface [m]")
 
 
 class StabilizeSpec(Strict):
@@ -257,7 +322,7 @@ class Scenario(Strict):
         links: the links of interest by name: robot link, human segment / track, initial contact.
         gain_profiles: reusable gain blocks, referenced by name from ``gains``.
         gains: gains per phase, or the name of a profile in ``gain_profiles``.
-        events: contact changes η = (link, surface, t, enter/leave), in time order.
+        events: contact changes η = (link, surface, t, enter/leave), in time order, or ``auto``.
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
         release: before a contact is removed, the CoM moves over the support that remains.
         init: kinematic initialisation on the lifter.
@@ -281,7 +346,8 @@ class Scenario(Strict):
     links: dict[str, LinkSpec]
     gain_profiles: dict[str, Gains] = Field(default_factory=dict)
     gains: Gains | str = Gains()
-    events: list[Event] = Field(default_factory=list)
+    events: list[Event] | Literal["auto"] = Field(
+        default_factory=list, description="the contact changes, or auto: extracted from the motion file")
     stabilize: StabilizeSpec = StabilizeSpec()
     release: ReleaseSpec = ReleaseSpec()
     init: InitSpec = InitSpec()

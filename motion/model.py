@@ -38,6 +38,7 @@ class Motion:
         source: the file it was read from.
         units: the file's length unit before conversion to metres.
         foot_contacts: per-frame Xsens foot-contact flags (T, 4), when the file has them.
+        points: named points of each segment in the segment frame [m] (MVNX ``<points>``).
     """
 
     segments: list[str]
@@ -48,6 +49,7 @@ class Motion:
     source: Path | None = None
     units: str = "m"
     foot_contacts: np.ndarray | None = None
+    points: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
     _index: dict[str, int] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:

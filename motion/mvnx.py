@@ -57,6 +57,14 @@ def read_mvnx(path: str | Path) -> Motion:
         raise InputError(f"{p}: no <segment> in <segments>")
     names = [s.get("label", f"segment{i}") for i, s in enumerate(segs)]
     S = len(names)
+    points: dict[str, dict[str, np.ndarray]] = {}
+    for name, seg in zip(names, segs, strict=True):
+        for point in seg.findall(f"{ns}points/{ns}point"):
+            pos = point.find(f"{ns}pos_b")
+            pos = point.find(f"{ns}pos_s") if pos is None else pos  # version 3
+            if pos is not None:
+                where = f"{p}: segment {name}: point {point.get('label')}"
+                points.setdefault(name, {})[point.get("label", "")] = _floats(pos.text, 3, where, "position")
     times: list[float] = []
     positions: list[np.ndarray] = []
     orientations: list[np.ndarray] = []
@@ -84,4 +92,4 @@ def read_mvnx(path: str | Path) -> Motion:
     t -= t[0]
     foot = np.array(contacts) if len(contacts) == len(times) else None
     return Motion(names, t, np.array(positions), np.array(orientations), rate, source=p, units="m",
-                  foot_contacts=foot)
+                  foot_contacts=foot, points=points)

@@ -1,8 +1,9 @@
 # yaml-language-server: $schema=../docs/scenario.schema.json
 # The paper's second experiment (Di Fava et al. 2016, section IV): standing on both feet, six contact
 # changes of the hands with a table: right hand on, off, on again; left hand on, off; right hand off.
-# The motion is given as keyframes of the hand contact-surface centres in the robot's world (a motion file replaces
-# them once the human-motion readers land).
+# The motion is a recording (Xsens MVNX, written by `mcret demo-motions`): the person stands at a table and
+# puts her hands on it and takes them off; the six contact events are extracted from the recording
+# (events: auto) against where the table stood in the recording room (motion.recording).
 name: table
 robot: jvrc1
 backend: {type: pybullet, physics_dt: 0.001, control: torque}
@@ -20,41 +21,23 @@ environment:
 links:
   right_foot: {contact: ground, track: false}
   left_foot: {contact: ground, track: false}
-  right_hand: {human: right_hand_ref}
-  left_hand: {human: left_hand_ref}
+  right_hand: {human: RightHand, human_point: pRightHandPalm}
+  left_hand: {human: LeftHand, human_point: pLeftHandPalm}
 
 motion:
-  type: keyframes
-  end: 18.5
-  links:
-    right_hand_ref:
-      - {t: 0.0, xyz: [0.08, -0.35, 0.71]}
-      - {t: 1.0, xyz: [0.08, -0.35, 0.71]}
-      - {t: 2.5, xyz: [0.38, -0.22, 0.80]}
-      - {t: 3.5, xyz: [0.38, -0.22, 0.72]}   # on the table
-      - {t: 5.0, xyz: [0.38, -0.22, 0.72]}   # lifts off
-      - {t: 6.5, xyz: [0.36, -0.24, 0.82]}
-      - {t: 8.0, xyz: [0.38, -0.22, 0.80]}
-      - {t: 9.0, xyz: [0.38, -0.22, 0.72]}   # on again
-      - {t: 15.0, xyz: [0.38, -0.22, 0.72]}  # lifts off
-      - {t: 16.0, xyz: [0.36, -0.24, 0.80]}
-      - {t: 17.5, xyz: [0.08, -0.35, 0.71]}
-    left_hand_ref:
-      - {t: 0.0, xyz: [0.08, 0.35, 0.71]}
-      - {t: 9.0, xyz: [0.08, 0.35, 0.71]}
-      - {t: 10.5, xyz: [0.38, 0.22, 0.80]}
-      - {t: 11.5, xyz: [0.38, 0.22, 0.72]}   # on the table
-      - {t: 13.0, xyz: [0.38, 0.22, 0.72]}   # lifts off
-      - {t: 14.0, xyz: [0.36, 0.24, 0.80]}
-      - {t: 15.5, xyz: [0.08, 0.35, 0.71]}
+  type: file
+  file: motions/table.mvnx
+  scale: auto                       # robot/human pelvis height (leg length) ratio
+  filter: {window: 0.25, order: 3}  # Savitzky–Golay: smoothing and reference velocity/acceleration
+  detection: {enter_distance: 0.02, leave_distance: 0.03, max_speed: 0.3, min_dwell: 0.2}
+  recording:                        # the real table, in the recording frame (metres, Z up)
+    table:
+      type: box
+      size: [0.5734, 1.1468, 0.0459]
+      pose: {xyz: [0.6078, 0.0, 0.8038]}
+      surfaces: [{name: table_top, face: +z}]
 
-events:
-  - {link: right_hand, surface: table_top, t: 3.5, type: enter}
-  - {link: right_hand, surface: table_top, t: 5.0, type: leave}
-  - {link: right_hand, surface: table_top, t: 9.0, type: enter}
-  - {link: left_hand, surface: table_top, t: 11.5, type: enter}
-  - {link: left_hand, surface: table_top, t: 13.0, type: leave}
-  - {link: right_hand, surface: table_top, t: 15.0, type: leave}
+events: auto
 
 gains:
   init: {stiffness: 5, weight: 100}

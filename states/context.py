@@ -81,6 +81,8 @@ class StabilizeParams:
     angle_deg: float
     timeout: float
     handoff: float
+    touch: float = 0.002
+    press: float = 0.01
 
 
 @dataclass

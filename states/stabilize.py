@@ -18,9 +18,10 @@ class Stabilize(TrackingState):
     surface normal, with the contact-normal task φ → 1; the other free links keep tracking. While the
     link is still far from parallel to the surface it aims ``approach`` metres above x_surf (down to 0
     as the normal angle closes from 20° to the completion angle), so no corner is driven into the
-    surface before the link is turned. The clock
-    stops at t_j until the contact is positioned (distance and normal angle below the completion
-    thresholds); then the output ``positioned`` lets the machine add the contact (E2 → E1).
+    surface before the link is turned; once turned and above x_surf it descends, aiming ``press`` below
+    the surface. The clock stops at t_j until the contact is positioned (distance and normal angle below
+    the completion thresholds, the link touching the surface); then the output ``positioned`` lets the
+    machine add the contact (E2 → E1).
     """
 
     name = "Stabilize"
@@ -60,13 +61,18 @@ class Stabilize(TrackingState):
         self.start_tracking(ctx, skip=(event.link,))
 
     def positioned(self, ctx: Context) -> tuple[bool, float, float]:
-        """(positioned?, surface-centre distance to x_surf [m], normal angle [deg])."""
+        """(positioned?, surface-centre distance to x_surf [m], normal angle [deg]).
+
+        Positioned: close to x_surf, turned to face the surface, and touching it (the centre within
+        ``touch`` of the surface plane) — a contact added in the air would lean on nothing.
+        """
         assert self.position_task is not None and self.normal_task is not None
         here = ctx.state.frame_pose(self.position_task.frame_id).translation
         distance = float(np.linalg.norm(self.target - here))
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
         angle = math.degrees(math.acos(phi))
-        ok = distance <= ctx.stabilize.distance and angle <= ctx.stabilize.angle_deg
+        touching = float((here - self.target) @ self.normal) <= ctx.stabilize.touch
+        ok = distance <= ctx.stabilize.distance and angle <= ctx.stabilize.angle_deg and touching
         return ok, distance, angle
 
     def run(self, ctx: Context) -> str | None:
@@ -89,9 +95,11 @@ class Stabilize(TrackingState):
             # turned and above x_surf: go straight down (once touching, friction would stop any sliding)
             self.descending = True
             ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
-        lift = 0.0 if self.descending else max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)),
-                                                 0.3)
-        self.position_task.set_target(self.target + self.normal * (self.approach * max(lift, 0.0)))
+        if self.descending:  # aim a little below the surface: the link reaches it at a small speed
+            self.position_task.set_target(self.target - self.normal * ctx.stabilize.press)
+        else:
+            lift = max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)), 0.3)
+            self.position_task.set_target(self.target + self.normal * self.approach * lift)
         ok, distance, angle = self.positioned(ctx)
         if ok and ctx.clock.paused:
             return "positioned"

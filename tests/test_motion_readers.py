@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from mcret.errors import InputError
+from mcret.fsm.cli import main
 from mcret.motion.bvh import read_bvh
 from mcret.motion.mvnx import read_mvnx
 
@@ -99,6 +101,12 @@ BAD_MVNX = {
     "not_numbers": (lambda: _mvnx(_frame(0, 0, (0, 0, 0)).replace("0.7071068", "abc", 1)),
                     "frame 0: orientation: not a list of numbers"),
     "no_segments": (lambda: _mvnx(_frame(0, 0, (0, 0, 0)), segments=()), "no <segment>"),
+    "time_backwards": (lambda: _mvnx(_frame(0, 10, (0, 0, 0)) + _frame(1, 5, (0, 0, 0))),
+                       "frame 1: time does not increase"),
+    "bad_rate": (lambda: _mvnx(_frame(0, 0, (0, 0, 0))).replace('frameRate="100"', 'frameRate="fast"'),
+                 "frameRate> must be a positive number, got 'fast'"),
+    "zero_quaternion": (lambda: _mvnx(_frame(0, 0, (0, 0, 0)).replace("1 0 0 0 0.7071068", "0 0 0 0 0.7071068")),
+                        "frame 0: segment Pelvis: zero quaternion"),
 }
 BAD_BVH = {
     "channel_count": (lambda: BVH.replace("0 90 0 0 0 0 0 0 0 0 0 0", "0 90 0 0 0 0 0 0 0 0 0"),
@@ -110,27 +118,36 @@ BAD_BVH = {
     "frames_mismatch": (lambda: BVH.replace("Frames: 2", "Frames: 3"), "'Frames: 3' but 2 frame lines follow"),
     "truncated_hierarchy": (lambda: BVH.split("JOINT Hand")[0], "no MOTION section"),
     "zero_frames": (lambda: BVH.replace("Frames: 2", "Frames: 0").split("0 90 0")[0], "has no frames"),
+    "zero_frame_time": (lambda: BVH.replace("Frame Time: 0.02", "Frame Time: 0"), ":23: Frame Time must be > 0"),
+    "bad_offset": (lambda: BVH.replace("OFFSET 10.0 0.0 0.0", "OFFSET 10.0 zero 0.0"),
+                   ":8: OFFSET y: expected a number, got 'zero'"),
 }
 
 
-@pytest.mark.parametrize("case", list(BAD_MVNX))
-def test_malformed_mvnx(tmp_path: Path, case: str) -> None:
-    make, message = BAD_MVNX[case]
-    path = tmp_path / f"{case}.mvnx"
-    path.write_text(make())
-    with pytest.raises(InputError, match=message) as err:
-        read_mvnx(path)
-    assert str(path) in str(err.value)
+BAD_FILES = {**{f"{k}.mvnx": v for k, v in BAD_MVNX.items()}, **{f"{k}.bvh": v for k, v in BAD_BVH.items()}}
 
 
-@pytest.mark.parametrize("case", list(BAD_BVH))
-def test_malformed_bvh(tmp_path: Path, case: str) -> None:
-    make, message = BAD_BVH[case]
-    path = tmp_path / f"{case}.bvh"
+@pytest.mark.parametrize("name", list(BAD_FILES))
+def test_malformed_motion_file_exits_2_with_its_message(tmp_path: Path, name: str,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    """``mcret motion info`` on each broken file: exit 2 and a message naming the file and what is wrong."""
+    make, message = BAD_FILES[name]
+    path = tmp_path / name
     path.write_text(make())
-    with pytest.raises(InputError, match=message) as err:
-        read_bvh(path)
-    assert str(path) in str(err.value)
+    assert main(["motion", "info", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert re.search(message, err), err
+    assert str(path) in err
+    assert "Traceback" not in err
+    with pytest.raises(InputError, match=message):  # the readers raise the same error for library users
+        (read_mvnx if name.endswith(".mvnx") else read_bvh)(path)
+
+
+def test_unknown_motion_format_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = tmp_path / "walk.c3d"
+    path.write_text("not a motion")
+    assert main(["motion", "info", str(path)]) == 2
+    assert "unknown motion format '.c3d'; expected .mvnx or .bvh" in capsys.readouterr().err
 
 
 @pytest.mark.skipif(not MOCAP.is_dir(), reason="the real samples in shared/mocap are not here")

@@ -1,0 +1,180 @@
+"""Human → robot mapping: contact points of human segments, scaled and placed in the robot's world, with
+Savitzky–Golay reference velocities and accelerations (the feed-forward of the paper's eq. 9).
+
+For a link of interest driven by human segment h with contact point c (a named MVNX point or an offset in
+the segment frame: palm centre, sole centre), the target of the robot's contact-surface centre is
+
+    x(t) = B + s · R_z(−ψ) (c(t) − P)
+
+with P, ψ the human pelvis position and heading — of the first frame (``relative_to: initial_pelvis``,
+the default: the pelvis's own sway is not mistaken for hand motion) or of the current frame
+(``relative_to: pelvis``) — B the robot base at its nominal (half-sitting) pose, and s the scale. With
+``scale: auto``, s is the ratio of the standing pelvis heights above the floor (robot base at
+half-sitting over the human pelvis in the first frame): the ratio of leg lengths, which maps the human's
+floor onto the robot's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import savgol_filter
+
+from mcret.errors import InputError
+from mcret.motion.model import Motion
+
+
+def _rotation(q: np.ndarray) -> np.ndarray:
+    """(…, 3, 3) rotation matrices of (…, 4) unit quaternions w, x, y, z."""
+    w, x, y, z = (q[..., i] for i in range(4))
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], axis=-1),
+        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], axis=-1),
+        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=-1),
+    ], axis=-2)
+
+
+@dataclass(frozen=True)
+class SegmentPoint:
+    """A point fixed on a human segment: ``offset`` [m] in the segment's frame."""
+
+    segment: str
+    offset: np.ndarray
+
+
+def resolve_point(motion: Motion, segment: str, point: str | None = None,
+                  offset: np.ndarray | list[float] | None = None) -> SegmentPoint:
+    """A segment's contact point: a named MVNX point, an explicit offset, or the segment origin.
+
+    Raises:
+        InputError: unknown segment or point (with the closest names).
+    """
+    motion.index(segment)
+    if point is not None:
+        points = motion.points.get(segment, {})
+        if not points:
+            raise InputError(f"{motion.source or 'the motion'}: segment {segment} has no named points (BVH files "
+                             f"have none): give human_offset [x, y, z] in the segment frame instead of "
+                             f"human_point {point!r}")
+        if point not in points:
+            from mcret.errors import UnknownNameError
+
+            raise UnknownNameError(f"point of segment {segment} in {motion.source or 'the motion'}", point,
+                                   list(points))
+        return SegmentPoint(segment, np.asarray(points[point], dtype=float))
+    return SegmentPoint(segment, np.zeros(3) if offset is None else np.asarray(offset, dtype=float))
+
+
+def point_trajectory(motion: Motion, point: SegmentPoint) -> np.ndarray:
+    """(T, 3) world positions of a segment point in the recording frame [m]."""
+    k = motion.index(point.segment)
+    R = _rotation(motion.orientations[:, k])
+    return motion.positions[:, k] + R @ point.offset
+
+
+def heading(motion: Motion, segment: str) -> np.ndarray:
+    """(T,) yaw [rad] of a segment's x axis projected on the ground."""
+    R = _rotation(motion.orientations[:, motion.index(segment)])
+    return np.arctan2(R[:, 1, 0], R[:, 0, 0])
+
+
+def auto_scale(motion: Motion, pelvis: str, robot_base_height: float, floor: float = 0.0) -> float:
+    """s = robot base height above its soles at half-sitting / human pelvis height above the floor (frame 0).
+
+    Raises:
+        InputError: the pelvis is not above the floor.
+    """
+    height = float(motion.positions[0, motion.index(pelvis), 2]) - floor
+    if height <= 0.05:
+        raise InputError(f"{motion.source or 'the motion'}: frame 0: segment {pelvis} is {height:.3f} m above the "
+                         f"floor at z = {floor} m; `scale: auto` needs a standing person (or give a number)")
+    return robot_base_height / height
+
+
+@dataclass(frozen=True)
+class SmoothingSpec:
+    """Savitzky–Golay smoothing: window [s] and polynomial order."""
+
+    window: float = 0.25
+    order: int = 3
+
+    def frames(self, rate: float) -> int:
+        """Odd window length in frames (at least order + 2)."""
+        n = max(round(self.window * rate), self.order + 2)
+        return n if n % 2 else n + 1
+
+
+def smooth(values: np.ndarray, rate: float, spec: SmoothingSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, velocity, acceleration) of (T, 3) samples by Savitzky–Golay smoothing/differentiation.
+
+    Motions shorter than the window are fitted with the longest odd window they have.
+    """
+    T = values.shape[0]
+    n = spec.frames(rate)
+    if n > T:
+        n = T if T % 2 else T - 1
+    if n <= spec.order:
+        zeros = np.zeros_like(values)
+        return values.copy(), zeros, zeros.copy()
+    dt = 1.0 / rate
+    kw = {"window_length": n, "polyorder": spec.order, "axis": 0, "mode": "interp"}
+    return (savgol_filter(values, deriv=0, **kw), savgol_filter(values, deriv=1, delta=dt, **kw),
+            savgol_filter(values, deriv=2, delta=dt, **kw))
+
+
+class HumanReferences:
+    """Link references from a human motion (the controller's ``References``): sampled by linear
+    interpolation of the smoothed, mapped trajectories and their derivatives.
+
+    Args:
+        motion: the recording.
+        points: track name → the human contact point that drives it.
+        robot_base: robot base position at its nominal pose (world) [m].
+        scale: s.
+        pelvis: the human pelvis segment.
+        relative_to: ``initial_pelvis`` or ``pelvis``.
+        smoothing: the Savitzky–Golay settings.
+    """
+
+    def __init__(self, motion: Motion, points: dict[str, SegmentPoint], robot_base: np.ndarray, scale: float,
+                 pelvis: str = "Pelvis", relative_to: str = "initial_pelvis",
+                 smoothing: SmoothingSpec | None = None) -> None:
+        self.motion = motion
+        self.scale = float(scale)
+        self.smoothing = smoothing or SmoothingSpec()
+        self.end = motion.duration
+        self.times = motion.times
+        k = motion.index(pelvis)
+        yaw = heading(motion, pelvis)
+        if relative_to == "pelvis":
+            P, psi = motion.positions[:, k], yaw
+        else:
+            P, psi = np.broadcast_to(motion.positions[0, k], (motion.times.size, 3)), np.full(motion.times.size, yaw[0])
+        self.human: dict[str, np.ndarray] = {}
+        self.tracks: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        c, s = np.cos(-psi), np.sin(-psi)
+        for name, point in points.items():
+            d = point_trajectory(motion, point) - P
+            local = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+            self.human[name] = d + P
+            self.tracks[name] = smooth(np.asarray(robot_base, dtype=float) + self.scale * local, motion.rate,
+                                       self.smoothing)
+
+    @property
+    def names(self) -> list[str]:
+        """Track names."""
+        return list(self.tracks)
+
+    def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(position, velocity, acceleration) of a track at time t [s], robot world (held outside)."""
+        p, v, a = self.tracks[name]
+        times = self.times
+        if t <= times[0]:
+            return p[0].copy(), np.zeros(3), np.zeros(3)
+        if t >= times[-1]:
+            return p[-1].copy(), np.zeros(3), np.zeros(3)
+        i = min(int(np.searchsorted(times, t, side="right")) - 1, times.size - 2)
+        w = float((t - times[i]) / (times[i + 1] - times[i]))
+        return ((1 - w) * p[i] + w * p[i + 1], (1 - w) * v[i] + w * v[i + 1], (1 - w) * a[i] + w * a[i + 1])
+

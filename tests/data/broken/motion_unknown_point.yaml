@@ -1,0 +1,17 @@
+# expect: 14:47 links.right_hand.human_point: segment RightHand has no point 'pRightPalm'; closest valid names: pRightHandPalm
+robot: jvrc1
+backend: {type: kinematic}
+environment:
+  floor: {type: plane, surface: ground}
+  table:
+    type: box
+    size: [0.5, 1.0, 0.04]
+    pose: {xyz: [0.53, 0.0, 0.70]}
+    surfaces: [{name: table_top, face: +z}]
+links:
+  right_foot: {contact: ground, track: false}
+  left_foot: {contact: ground, track: false}
+  right_hand: {human: RightHand, human_point: pRightPalm}
+motion:
+  type: file
+  file: ../../../scenarios/motions/table.mvnx
