@@ -13,7 +13,8 @@ GROUP = "mcret.backends"
 
 def _builtin() -> dict[str, str]:
     return {"kinematic": "mcret.backends.kinematic:KinematicBackend",
-            "pybullet": "mcret.backends.pybullet:PybulletBackend"}
+            "pybullet": "mcret.backends.pybullet:PybulletBackend",
+            "mcudp": "mcret.backends.mcudp:McUdpBackend"}
 
 
 def available_backends() -> dict[str, str]:

@@ -24,10 +24,10 @@ import yaml
 
 from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
-from mcret.errors import EXIT_OK, EXIT_RUN_FAILED
+from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.fsm.controller import Controller, build_controller, initial_configuration
 from mcret.fsm.loader import LoadedScenario
-from mcret.fsm.machine import STATES
+from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.runlog import RunLog, write_json
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
@@ -63,6 +63,8 @@ def _backend(loaded: LoadedScenario, options: RunOptions) -> Backend:
     if spec.type == "pybullet" and name == "pybullet":
         opts: dict[str, Any] = spec.model_dump(exclude={"type"})
         opts["gui"] = opts["gui"] or options.gui
+    elif spec.type == "mcudp" and name == "mcudp":
+        opts = spec.model_dump(exclude={"type"})
     elif spec.type == "plugin" and name == spec.name:
         opts = dict(spec.options)
     elif name == "pybullet":
@@ -158,6 +160,7 @@ class Runner:
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
             "timings": {k: stats(v) for k, v in t.items()},
+            "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
         }
 
     # ----------------------------------------------------------------------------------- checks
@@ -237,6 +240,10 @@ class Runner:
             result, reason = self._loop(wall0)
         except KeyboardInterrupt:
             result, reason = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
+        except RunFailed as exc:  # e.g. a hardware backend's watchdog or safety layer
+            result, reason = "failed", str(exc)
+            if self.machine.state in ACTIVE:
+                self.machine.abort(reason)
         finally:
             wall = time.perf_counter() - wall0
             try:

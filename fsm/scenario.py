@@ -92,6 +92,28 @@ class PybulletBackend(Strict):
     gui: bool = False
 
 
+class McUdpBackendSpec(Strict):
+    """A position-controlled robot behind an mc_udp server (mc_rtc's UDP bridge), through the safety layer.
+
+    Attributes:
+        host, port: the server.
+        robot: the robot's name in the server's messages (default: the robot module's name).
+        timeout: wait for the answer to Hello [s].
+        watchdog: control periods without sensors after which commanding stops and the run fails.
+        soft_start: blend from the measured encoders to the controller's commands [s].
+        velocities: also send encoder velocities.
+    """
+
+    type: Literal["mcudp"]
+    host: str = "127.0.0.1"
+    port: int = Field(4444, gt=0, lt=65536)
+    robot: str | None = None
+    timeout: float = Field(2.0, gt=0)
+    watchdog: int = Field(20, ge=1)
+    soft_start: float = Field(2.0, ge=0)
+    velocities: bool = True
+
+
 class PluginBackend(Strict):
     """A third-party backend found through the ``mcret.backends`` entry-point group."""
 
@@ -100,7 +122,8 @@ class PluginBackend(Strict):
     options: dict[str, object] = Field(default_factory=dict)
 
 
-BackendSpec = Annotated[KinematicBackend | PybulletBackend | PluginBackend, Field(discriminator="type")]
+BackendSpec = Annotated[KinematicBackend | PybulletBackend | McUdpBackendSpec | PluginBackend,
+                        Field(discriminator="type")]
 
 
 class Keyframe(Strict):

@@ -1,0 +1,33 @@
+# yaml-language-server: $schema=../docs/scenario.schema.json
+# The paper's first experiment (Di Fava et al. 2016, section IV): standing on both feet, the arms move
+# freely — reaches, a circle, a wave — with no contact change. The robot follows the recording while keeping
+# its balance and avoiding self-collisions. Run it paced in real time with `mcret run --realtime`.
+name: hands_free
+robot: jvrc1
+backend: {type: pybullet, physics_dt: 0.001, control: torque}
+dt: 0.005
+
+environment:
+  floor: {type: plane, height: 0.0, friction: 0.8, surface: ground}
+
+links:
+  right_foot: {contact: ground, track: false}
+  left_foot: {contact: ground, track: false}
+  right_hand: {human: RightHand, human_point: pRightHandPalm}
+  left_hand: {human: LeftHand, human_point: pLeftHandPalm}
+
+motion:
+  type: file
+  file: motions/hands_free.mvnx
+  scale: auto
+  filter: {window: 0.25, order: 3}
+
+gains:
+  init: {stiffness: 5, weight: 100}
+  track: {stiffness: 40, weight: 1000}
+  com: {stiffness: 10, weight: 10000}
+  posture: {stiffness: 1, weight: 1}
+
+init: {start: zero, lift: 0.05, tolerance: 0.01, timeout: 15.0, settle: 1.0}
+self_collisions: robot
+failure: {base_height_min: 0.5, tilt_max_deg: 30.0, unwanted_contact: true}
