@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import time
 from pathlib import Path
@@ -171,7 +172,7 @@ def test_non_finite_command_is_refused(robot: RobotModel, server: FakeMcUdpServe
 
 def test_unreachable_server_fails_the_run(robot: RobotModel) -> None:
     backend = McUdpBackend(port=9, timeout=0.2)  # discard port: nobody answers
-    with pytest.raises(RunFailed, match="no answer to Hello|refused"):
+    with pytest.raises(RunFailed, match=r"no answer to Hello|refused"):
         backend.connect(robot, Scene(), robot.half_sitting(), 0.005)
 
 
@@ -192,7 +193,7 @@ def test_hands_free_run_through_mcudp(robot: RobotModel, server: FakeMcUdpServer
     # one control per tick (plus the one that lowers the robot, a tick without a QP)
     assert summary["ticks"] <= len(got) <= summary["ticks"] + 1
     ids = [c.id for c in got]
-    bad = [(k, a, b) for k, (a, b) in enumerate(zip(ids, ids[1:], strict=False)) if b <= a]
+    bad = [(k, a, b) for k, (a, b) in enumerate(itertools.pairwise(ids)) if b <= a]
     assert all(i in sent for i in ids) and not bad, (bad[:5], len(ids))
     assert all(c.time >= sent[c.id] for c in got)  # each answers a message already sent
     names = hardware_joints(robot)
