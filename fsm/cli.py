@@ -54,6 +54,13 @@ def _run(args: argparse.Namespace) -> int:
     if tick:
         print(f"  control time {s['control_time_s']:.2f} s in {s['wall_time_s']:.2f} s wall: real-time factor "
               f"{s['real_time_factor']:.2f}x; tick median {tick['median_ms']:.2f} ms, p99 {tick['p99_ms']:.2f} ms")
+    from mcret.fsm.metrics import metrics_table
+
+    table = metrics_table(s.get("metrics", {}))
+    if table:
+        print(table)
+    print(f"  QP fallbacks: relaxed {s['qp_relaxed_ticks']}, softened {s['qp_softened_ticks']}, "
+          f"held {s['qp_held_ticks']}; unwanted contacts {s['unwanted_contact_count']}")
     print(f"  run folder: {result.folder}")
     return result.exit_code
 

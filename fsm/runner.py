@@ -28,6 +28,7 @@ from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.fsm.controller import Controller, build_controller, initial_configuration
 from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
+from mcret.fsm.metrics import compute_metrics, support_margins
 from mcret.fsm.runlog import RunLog, write_json
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
@@ -118,6 +119,7 @@ class Runner:
         self.q_cmd = self.ctx.state.q.copy()
         self.v_cmd = np.zeros(robot.nv)
         self.min_self_distance = math.inf
+        self.self_distance = math.nan  # this tick's smallest self-collision distance [m]
         self.unwanted: list[dict[str, Any]] = []
         self.max_tilt_deg = 0.0
         pairs = self.ctx.collisions.pairs if self.ctx.collisions is not None else []
@@ -163,6 +165,15 @@ class Runner:
             "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
         }
 
+    def _metrics(self, wall: float) -> dict[str, Any]:
+        """Tracking, slip, CoM-margin, collision and timing metrics of the log (see :mod:`mcret.fsm.metrics`)."""
+        if len(self.log) == 0:
+            return {}
+        log = self.log.arrays()
+        surfaces = [self.ctx.links[n].surface.name for n in self.log.link_names]
+        margins = support_margins(self.robot, surfaces, log["q"], log["in_contact"], log["com"])
+        return compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall)
+
     # ----------------------------------------------------------------------------------- checks
     def _check(self, measured: BackendState) -> str | None:
         ctx = self.ctx
@@ -177,7 +188,8 @@ class Runner:
                 return f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°"
         if ctx.collisions is not None and self.self_pairs:
             d = ctx.collisions.distances()
-            self.min_self_distance = min(self.min_self_distance, float(d[self.self_pairs].min()))
+            self.self_distance = float(d[self.self_pairs].min())
+            self.min_self_distance = min(self.min_self_distance, self.self_distance)
         allowed = self._allowed_links()
         for c in measured.contacts:
             if c.link not in allowed.get(c.body, set()):
@@ -251,6 +263,8 @@ class Runner:
             finally:
                 self.log.save(folder / "log.npz")
                 summary = self._summary(result, reason, wall)
+                write_json(folder / "summary.json", summary)  # first without the metrics: nothing is lost
+                summary["metrics"] = self._metrics(wall)
                 write_json(folder / "summary.json", summary)
         if self.options.progress:
             print(file=sys.stderr)
@@ -304,12 +318,12 @@ class Runner:
                 problem = self._check(measured)
                 if problem is not None and machine.state != "Failed":
                     machine.abort(problem)
-            self._log(sol, measured, state_index[machine.state])
             self.timing["update"].append(t1 - t0)
             self.timing["build"].append(sol.build_time)
             self.timing["solve"].append(sol.solve_time)
             self.timing["backend"].append(t3 - t2)
             self.timing["tick"].append(time.perf_counter() - t0)
+            self._log(sol, measured, state_index[machine.state])
             if machine.state == "Done":
                 return "success", None
             if machine.state == "Failed":
@@ -350,7 +364,9 @@ class Runner:
             in_contact=np.array([ctx.links[n].contact is not None for n in names]),
             qp_normal_force=forces, sim_normal_force=sim_forces,
             build_time=sol.build_time, solve_time=sol.solve_time, iterations=sol.iterations,
-            relaxed=int(sol.relaxed),
+            relaxed=int(sol.relaxed), update_time=self.timing["update"][-1], backend_time=self.timing["backend"][-1],
+            tick_time=self.timing["tick"][-1], on_lifter=int(ctx.on_lifter), self_distance=self.self_distance,
+            tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
         )
 
 

@@ -1,0 +1,139 @@
+"""Run metrics, computed from the per-tick log only (so they can be recomputed from any run folder).
+
+- tracking: per tracked link, RMS and max distance to its reference over the ticks it was tracking it
+  (free, with a tracking task, the clock running);
+- contacts: per link, the largest slip of its contact surface while in contact (on the ground), from
+  where it was when the contact began;
+- balance: the signed margin of the CoM ground projection inside the support polygon of the active
+  contacts (> 0 inside), its minimum and the ticks outside;
+- collisions: the smallest self-collision distance;
+- solver: per-tick update/build/solve/backend/tick times (median, p99, max [ms]), QP fallbacks; the
+  real-time factor.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from mcret.robots.model import RobotModel
+from mcret.robots.state import RobotState
+from mcret.tasks.support import signed_margin, support_polygon
+
+
+def _stats_ms(values: np.ndarray) -> dict[str, float]:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {}
+    return {"median_ms": float(np.median(a) * 1e3), "p99_ms": float(np.percentile(a, 99) * 1e3),
+            "max_ms": float(a.max() * 1e3)}
+
+
+def support_margins(robot: RobotModel, surfaces: list[str], q: np.ndarray, in_contact: np.ndarray,
+                    com: np.ndarray) -> np.ndarray:
+    """(T,) signed margin [m] of the CoM ground projection in the hull of the contact surfaces' corners.
+
+    Args:
+        robot: the robot model.
+        surfaces: robot surface of each link (column order of ``in_contact``).
+        q: (T, nq) configurations.
+        in_contact: (T, L) contact flags.
+        com: (T, 3) CoM positions.
+    """
+    state = RobotState(robot)
+    zero = np.zeros(robot.nv)
+    out = np.full(q.shape[0], np.nan)
+    for k in range(q.shape[0]):
+        active = [surfaces[i] for i in np.flatnonzero(in_contact[k])]
+        if not active:
+            continue
+        state.update(q[k], zero)
+        corners = []
+        for name in active:
+            surface = robot.surface(name)
+            pose = state.frame_pose(surface.frame_id)
+            corners.append((pose.rotation @ surface.corners.T).T + pose.translation)
+        try:
+            out[k] = signed_margin(com[k], support_polygon(np.vstack(corners)))
+        except ValueError:  # degenerate polygon
+            continue
+    return out
+
+
+def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float,
+                    margins: np.ndarray | None = None, wall_time: float | None = None) -> dict[str, object]:
+    """Metrics of a run log (see the module docstring).
+
+    Args:
+        log: the log arrays (``time``, ``t``, ``link_pos``, ``link_ref``, ``in_contact``, ``tracking``,
+            ``on_lifter``, ``self_distance``, ``relaxed`` and the timing columns).
+        link_names: links of interest in column order.
+        dt: control period [s].
+        margins: per-tick CoM support margins [m] (from :func:`support_margins`), if computed.
+        wall_time: wall-clock duration of the run [s], for the real-time factor.
+    """
+    T = log["time"].shape[0]
+    on_ground = log["on_lifter"] == 0 if "on_lifter" in log else np.ones(T, dtype=bool)
+    running = log["t"] > 0
+    pos, ref = log["link_pos"], log["link_ref"]
+    contact = log["in_contact"].astype(bool)
+    tracking = log["tracking"].astype(bool) if "tracking" in log else ~contact
+    out: dict[str, object] = {}
+    track: dict[str, dict[str, float]] = {}
+    slip: dict[str, float] = {}
+    for i, name in enumerate(link_names):
+        mask = tracking[:, i] & running & on_ground
+        if mask.any():
+            err = np.linalg.norm(pos[mask, i] - ref[mask, i], axis=1)
+            track[name] = {"rms_m": float(np.sqrt(np.mean(err**2))), "max_m": float(err.max()),
+                           "ticks": int(mask.sum())}
+        worst = 0.0
+        held = contact[:, i] & on_ground
+        start = None
+        for k in range(T):
+            if held[k] and start is None:
+                start = pos[k, i].copy()
+            elif not held[k]:
+                start = None
+            if start is not None:
+                worst = max(worst, float(np.linalg.norm(pos[k, i] - start)))
+        if held.any():
+            slip[name] = worst
+    out["tracking"] = track
+    out["slip_m"] = slip
+    if margins is not None:
+        m = margins[on_ground & np.isfinite(margins)]
+        out["com_margin"] = {"min_m": float(m.min()) if m.size else None, "ticks_outside": int((m <= 0).sum()),
+                             "ticks": int(m.size)}
+    if "self_distance" in log:
+        d = log["self_distance"][np.isfinite(log["self_distance"])]
+        out["min_self_collision_distance_m"] = float(d.min()) if d.size else None
+    timing: dict[str, dict[str, float]] = {}
+    for key in ("update_time", "build_time", "solve_time", "backend_time", "tick_time"):
+        if key in log:
+            timing[key.removesuffix("_time")] = _stats_ms(log[key])
+    out["timings"] = timing
+    out["qp_relaxed_ticks"] = int(np.sum(log["relaxed"])) if "relaxed" in log else 0
+    control = T * dt
+    out["control_time_s"] = control
+    if wall_time:
+        out["real_time_factor"] = control / wall_time
+    return out
+
+
+def metrics_table(metrics: dict[str, object], fmt: Callable[[float], str] = lambda x: f"{x * 1000:.1f}") -> str:
+    """A short plain-text table of the headline metrics (lengths in mm)."""
+    lines = []
+    track = metrics.get("tracking", {})
+    assert isinstance(track, dict)
+    for name, m in track.items():
+        lines.append(f"  tracking {name:<14s} RMS {fmt(m['rms_m'])} mm, max {fmt(m['max_m'])} mm")
+    slip = metrics.get("slip_m", {})
+    assert isinstance(slip, dict)
+    for name, value in slip.items():
+        lines.append(f"  slip     {name:<14s} {fmt(value)} mm")
+    margin = metrics.get("com_margin")
+    if isinstance(margin, dict) and margin.get("min_m") is not None:
+        lines.append(f"  CoM margin min {fmt(margin['min_m'])} mm, ticks outside the support {margin['ticks_outside']}")
+    return "\n".join(lines)
