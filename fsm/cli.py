@@ -62,6 +62,10 @@ def _run(args: argparse.Namespace) -> int:
     print(f"  QP fallbacks: relaxed {s['qp_relaxed_ticks']}, softened {s['qp_softened_ticks']}, "
           f"held {s['qp_held_ticks']}; unwanted contacts {s['unwanted_contact_count']}")
     print(f"  run folder: {result.folder}")
+    if args.report:
+        from mcret.fsm.report import make_report
+
+        print(f"  report: {make_report(result.folder)['html']}")
     return result.exit_code
 
 
@@ -166,6 +170,16 @@ def _events(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _report(args: argparse.Namespace) -> int:
+    from mcret.fsm.report import make_report
+
+    out = make_report(args.run_dir, args.video)
+    for path in [*out["figures"], out["html"], out["video"]]:
+        if path:
+            print(path)
+    return EXIT_OK
+
+
 def _demo_motions(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -207,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--realtime", action="store_true", help="pace the loop in real time")
     run.add_argument("--duration", type=float, help="stop after this much tracking time [s]")
     run.add_argument("--quiet", action="store_true", help="no progress line")
+    run.add_argument("--report", action="store_true", help="write the report (figures, HTML) into the run folder")
     run.set_defaults(func=_run)
 
     validate = sub.add_parser("validate", help="check scenario files; print every problem with line:column")
@@ -234,6 +249,11 @@ def build_parser() -> argparse.ArgumentParser:
     events.add_argument("--noise", type=float, default=0.0, help="add Gaussian noise [m] to positions (tests)")
     events.add_argument("--seed", type=int, default=0, help="seed of --noise")
     events.set_defaults(func=_events)
+
+    report = sub.add_parser("report", help="figures, an HTML page and a video of a run folder")
+    report.add_argument("run_dir", help="a run folder (runs/<scenario>-<time>)")
+    report.add_argument("--video", help="also replay the run headless into an animated GIF (OUT.gif)")
+    report.set_defaults(func=_report)
 
     demo = sub.add_parser("demo-motions", help="write the demo human motions (MVNX + BVH)")
     demo.add_argument("--out", default="scenarios/motions", help="output folder (default scenarios/motions)")

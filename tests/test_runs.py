@@ -63,7 +63,10 @@ def test_scenario_written_from_the_guide_runs(tmp_path: Path) -> None:
     assert s["all_events_executed"] and not s["fall"] and s["unwanted_contact_count"] == 0
 
 
-def test_kinematic_backend_run_and_run_folder(tmp_path: Path) -> None:
+@pytest.fixture(scope="module")
+def kinematic_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A short run on the kinematic backend: the right hand reaches the table and is put on it."""
+    tmp_path = tmp_path_factory.mktemp("kinematic")
     events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
     data = scenario_dict(events, end=2.0)
     rest = data["motion"]["links"]["right_hand"][0]["xyz"]
@@ -71,11 +74,44 @@ def test_kinematic_backend_run_and_run_folder(tmp_path: Path) -> None:
                                              {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
     data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
     path = write(tmp_path, data)
-    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
-    s = _summary(tmp_path / "run")
-    assert code == 0, s["reason"]
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"]) == 0
+    return tmp_path / "run"
+
+
+def test_kinematic_backend_run_and_run_folder(kinematic_run: Path) -> None:
+    s = _summary(kinematic_run)
+    assert s["result"] == "success", s["reason"]
     assert s["backend"] == "kinematic" and s["all_events_executed"]
-    assert (tmp_path / "run" / "scenario.yaml").is_file()
+    assert (kinematic_run / "scenario.yaml").is_file()
+    m = s["metrics"]
+    assert m["com_margin"]["ticks_outside"] == 0 and m["com_margin"]["min_m"] > 0.02
+    assert m["slip_m"]["right_foot"] < 1e-3  # the kinematic backend integrates exactly: feet do not move
+    assert set(m["tracking"]) == {"right_hand", "left_hand"}
+
+
+def test_report_figures_page_and_video(kinematic_run: Path, tmp_path: Path) -> None:
+    from PIL import Image
+
+    gif = tmp_path / "replay.gif"
+    assert main(["report", str(kinematic_run), "--video", str(gif)]) == 0
+    for name in ("hands", "com_margin", "contact_forces", "task_errors", "timing"):
+        png = kinematic_run / f"{name}.png"
+        with Image.open(png) as im:
+            assert im.format == "PNG" and im.size[0] >= 600
+        assert f'src="{name}.png"' in (kinematic_run / "report.html").read_text()
+    duration = _summary(kinematic_run)["control_time_s"]
+    with Image.open(gif) as im:
+        assert abs(im.n_frames - duration * 30) <= 2
+        im.seek(0)
+        first = np.asarray(im.convert("RGB"), dtype=float)
+        im.seek(im.n_frames - 1)
+        last = np.asarray(im.convert("RGB"), dtype=float)
+    assert np.abs(first - last).mean() > 0.5  # the robot moved between the first and last frame
+
+
+def test_report_of_a_folder_that_is_not_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["report", str(tmp_path)]) == 2
+    assert "not a run folder (missing summary.json, log.npz, scenario.yaml)" in capsys.readouterr().err
 
 
 def test_failed_run_writes_its_reason(tmp_path: Path) -> None:
