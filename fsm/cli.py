@@ -59,6 +59,9 @@ def _run(args: argparse.Namespace) -> int:
     table = metrics_table(s.get("metrics", {}))
     if table:
         print(table)
+    if s.get("realtime", {}).get("paced"):
+        print(f"  paced in real time: {s['realtime']['late_ticks']} ticks more than one period late "
+              f"(largest lag {s['realtime']['max_lag_ms']:.1f} ms)")
     print(f"  QP fallbacks: relaxed {s['qp_relaxed_ticks']}, softened {s['qp_softened_ticks']}, "
           f"held {s['qp_held_ticks']}; unwanted contacts {s['unwanted_contact_count']}")
     print(f"  run folder: {result.folder}")

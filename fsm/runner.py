@@ -128,6 +128,8 @@ class Runner:
         self.failed_in_a_row = 0
         self.held_ticks = 0
         self.min_base_height = math.inf
+        self.late_ticks = 0  # --realtime: ticks that ended more than one period behind the wall clock
+        self.max_lag = 0.0
 
     # -------------------------------------------------------------------------------- summary
     def _summary(self, result: str, reason: str | None, wall: float) -> dict[str, Any]:
@@ -163,6 +165,8 @@ class Runner:
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
             "timings": {k: stats(v) for k, v in t.items()},
             "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
+            "realtime": {"paced": True, "late_ticks": self.late_ticks, "max_lag_ms": self.max_lag * 1e3}
+            if self.options.realtime else {"paced": False},
         }
 
     def _metrics(self, wall: float) -> dict[str, Any]:
@@ -336,6 +340,9 @@ class Runner:
                 ahead = ctx.control_time - (time.perf_counter() - wall0)
                 if ahead > 0:
                     time.sleep(ahead)
+                else:  # behind the wall clock: count it when it is more than one period
+                    self.max_lag = max(self.max_lag, -ahead)
+                    self.late_ticks += int(-ahead > dt)
             if self.options.progress and time.perf_counter() - last_print > 0.25:
                 last_print = time.perf_counter()
                 wall = last_print - wall0

@@ -4,7 +4,7 @@
 # its balance and avoiding self-collisions. Run it paced in real time with `mcret run --realtime`.
 name: hands_free
 robot: jvrc1
-backend: {type: pybullet, physics_dt: 0.001, control: torque}
+backend: {type: pybullet, physics_dt: 0.005, control: torque}  # one physics step per control period (PyBullet default: 240 Hz)
 dt: 0.005
 
 environment:

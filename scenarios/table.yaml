@@ -6,7 +6,7 @@
 # (events: auto) against where the table stood in the recording room (motion.recording).
 name: table
 robot: jvrc1
-backend: {type: pybullet, physics_dt: 0.001, control: torque}
+backend: {type: pybullet, physics_dt: 0.005, control: torque}  # one physics step per control period (PyBullet default: 240 Hz)
 dt: 0.005
 
 environment:

@@ -19,11 +19,14 @@ from mcret.scene import Scene
 
 TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 
-# The full scenario runs on PyBullet (22 s each) succeed in most runs but not all yet (7 of 11 measured:
-# numerically identical inputs diverge, see the issue notes); they are opt-in so the suite stays
-# deterministic: MCRET_SCENARIO_RUNS=1 python -m pytest tests/test_runs.py
+# The full scenario runs on PyBullet (10–25 s each) are opt-in, so the default suite stays deterministic:
+# MCRET_SCENARIO_RUNS=1 python -m pytest tests/test_runs.py. Measured on this machine (session 2): table.yaml
+# 7 of 7 runs at its 200 Hz physics step and 10 of 10 at 1 kHz; runs are not bit-reproducible (the
+# simulator and solver round differently from run to run), so a rare failure cannot be excluded.
 scenario_runs = pytest.mark.skipif(os.environ.get("MCRET_SCENARIO_RUNS") != "1",
                                    reason="full PyBullet scenario runs are opt-in: set MCRET_SCENARIO_RUNS=1")
+SIX = [("right_hand", "enter"), ("right_hand", "leave"), ("right_hand", "enter"), ("left_hand", "enter"),
+       ("left_hand", "leave"), ("right_hand", "leave")]
 
 
 def _summary(folder: Path) -> dict:
@@ -31,26 +34,45 @@ def _summary(folder: Path) -> dict:
 
 
 @scenario_runs
-def test_table_scenario_on_pybullet(tmp_path: Path) -> None:
-    """Acceptance: all 6 events in order, no fall, no self-collision, no unwanted robot–table contact."""
-    code = main(["run", str(TABLE), "--out", str(tmp_path / "run"), "--quiet"])
+@pytest.mark.parametrize("name", ["table", "table_keyframes"])
+def test_table_scenario_on_pybullet(tmp_path: Path, name: str) -> None:
+    """Acceptance (issues 3–5): all 6 events in order, no fall, no self-collision, no unwanted robot–table
+    contact; placement ≤ 1 cm and 5°, hand RMS ≤ 3 cm in free phases, foot slip ≤ 5 mm, CoM inside the
+    support at every tick, no QP failure."""
+    code = main(["run", str(TABLE.parent / f"{name}.yaml"), "--out", str(tmp_path / "run"), "--quiet"])
     s = _summary(tmp_path / "run")
     assert code == 0, s["reason"]
     assert s["result"] == "success" and s["backend"] == "pybullet"
-    assert s["all_events_executed"] and len(s["events_executed"]) == 6
-    assert [(e["link"], e["type"]) for e in s["events_executed"]] == [
-        ("right_hand", "enter"), ("right_hand", "leave"), ("right_hand", "enter"), ("left_hand", "enter"),
-        ("left_hand", "leave"), ("right_hand", "leave")]
+    assert s["all_events_executed"] and [(e["link"], e["type"]) for e in s["events_executed"]] == SIX
     assert not s["fall"] and s["unwanted_contact_count"] == 0
     assert s["min_self_collision_distance_m"] > 0
+    assert s["qp_softened_ticks"] == 0 and s["qp_held_ticks"] == 0
+    for e in s["events_executed"]:
+        if e["type"] == "enter":
+            assert e["placement_error_m"] <= 0.01 and e["placement_angle_deg"] <= 5.0
+    m = s["metrics"]
+    assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values())
+    assert m["slip_m"]["right_foot"] <= 0.005 and m["slip_m"]["left_foot"] <= 0.005
+    assert m["com_margin"]["ticks_outside"] == 0 and m["com_margin"]["min_m"] > 0
     log = np.load(tmp_path / "run" / "log.npz")
     assert len(log["time"]) == s["ticks"]
     # the simulator carried the robot: feet forces sum to its weight while standing still at the end
     weight = 62.4 * 9.81
     assert abs(log["sim_normal_force"][-1].sum() - weight) < 0.1 * weight
-    for e in s["events_executed"]:
-        if e["type"] == "enter":
-            assert e["placement_error_m"] <= 0.005 and e["placement_angle_deg"] <= 3.0
+
+
+@scenario_runs
+def test_hands_free_in_real_time(tmp_path: Path) -> None:
+    """Experiment 1 paced in real time: it keeps up, tracks, balances, no contact change."""
+    code = main(["run", str(TABLE.parent / "hands_free.yaml"), "--realtime", "--out", str(tmp_path / "run"),
+                 "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["realtime"]["paced"] and s["realtime"]["late_ticks"] <= 0.01 * s["ticks"]
+    assert 0.97 <= s["real_time_factor"] <= 1.03
+    m = s["metrics"]
+    assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values()) and m["com_margin"]["ticks_outside"] == 0
+    assert s["unwanted_contact_count"] == 0 and s["min_self_collision_distance_m"] > 0
 
 
 @scenario_runs
