@@ -183,6 +183,37 @@ def _report(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _duration(text: str) -> float:
+    """``5ms``, ``0.005s`` or ``0.005`` → seconds."""
+    t = text.strip().lower()
+    try:
+        if t.endswith("ms"):
+            return float(t[:-2]) / 1000.0
+        return float(t[:-1]) if t.endswith("s") else float(t)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a duration: {text!r} (e.g. 5ms, 0.005s)") from None
+
+
+def _stream(args: argparse.Namespace) -> int:
+    from mcret.motion.files import read_motion
+    from mcret.motion.mvn_stream import StreamOptions, parse_url, stream_motion
+
+    host, port = parse_url(args.to)
+    options = {k: v for k, v in (("units", args.units), ("up", args.up)) if v}
+    motion = read_motion(args.file, **options)
+    if not 0.0 <= args.drop < 1.0:
+        print("mcret stream: --drop must be in [0, 1)", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    opt = StreamOptions(rate=args.rate, loop=args.loop, drop=args.drop, jitter=args.jitter, character=args.character,
+                        max_items=args.max_items, pause_at=args.pause_at, pause_for=args.pause_for,
+                        duration=args.duration, seed=args.seed, hold_first=args.hold_first)
+    print(f"streaming {args.file} ({motion.times.size} frames at {motion.rate:g} Hz × {args.rate:g}) to {args.to}",
+          file=sys.stderr)
+    counts = stream_motion(motion, host, port, opt)
+    print(f"sent {counts['sent']} samples, dropped {counts['dropped']}", file=sys.stderr)
+    return EXIT_OK
+
+
 def _demo_motions(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -252,6 +283,26 @@ def build_parser() -> argparse.ArgumentParser:
     events.add_argument("--noise", type=float, default=0.0, help="add Gaussian noise [m] to positions (tests)")
     events.add_argument("--seed", type=int, default=0, help="seed of --noise")
     events.set_defaults(func=_events)
+
+    stream = sub.add_parser("stream", help="replay a recording as an Xsens MVN network stream (UDP)")
+    stream.add_argument("file", help="motion file (.mvnx, .bvh)")
+    stream.add_argument("--to", default="udp://127.0.0.1:9763", help="destination (default udp://127.0.0.1:9763)")
+    stream.add_argument("--rate", type=float, default=1.0, help="playback speed (default 1.0)")
+    stream.add_argument("--loop", action="store_true", help="start again at the end")
+    stream.add_argument("--drop", type=float, default=0.0, help="probability of dropping a sample (tests)")
+    stream.add_argument("--jitter", type=_duration, default=0.0, help="random extra delay per sample, e.g. 5ms")
+    stream.add_argument("--character", type=int, default=0, help="character ID (default 0)")
+    stream.add_argument("--max-items", type=int, help="segments per datagram (split samples)")
+    stream.add_argument("--pause-at", type=_duration, help="stall the stream at this time ...")
+    stream.add_argument("--pause-for", type=_duration, default=0.0, help="... for this long (e.g. 1s)")
+    stream.add_argument("--duration", type=_duration, help="stop after this long")
+    stream.add_argument("--hold-first", type=_duration, default=0.0,
+                        help="send the first frame this long first (the performer stands still while the robot "
+                        "initialises)")
+    stream.add_argument("--seed", type=int, default=0, help="seed of --drop and --jitter")
+    stream.add_argument("--units", choices=["m", "cm", "mm", "in"], help="BVH length unit (default cm)")
+    stream.add_argument("--up", choices=["y", "z"], help="BVH up axis (default y)")
+    stream.set_defaults(func=_stream)
 
     report = sub.add_parser("report", help="figures, an HTML page and a video of a run folder")
     report.add_argument("run_dir", help="a run folder (runs/<scenario>-<time>)")

@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
-from mcret.fsm.scenario import FileMotion, Gain, Scenario
+from mcret.fsm.scenario import FileMotion, Gain, Scenario, StreamMotion
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
@@ -66,7 +66,7 @@ def initial_configuration(robot: RobotModel, scenario: Scenario) -> np.ndarray:
 def _track_name(s: Scenario, link: str) -> str:
     """The reference track of a link: a keyframe track (``human`` or the link's name); for a motion file,
     the link's own name (the references are per link, mapped from its human point)."""
-    if isinstance(s.motion, FileMotion):
+    if isinstance(s.motion, FileMotion | StreamMotion):
         return link
     return s.links[link].human or link
 

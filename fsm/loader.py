@@ -12,10 +12,11 @@ import numpy as np
 from mcret import config
 from mcret.config import Document, Loc
 from mcret.errors import InputError, closest_names
-from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario
+from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
 from mcret.motion.events import DetectionParams, extract_events
 from mcret.motion.files import read_motion
 from mcret.motion.keyframes import KeyframeReferences, KeyframeTrack
+from mcret.motion.live import LiveReferences
 from mcret.motion.mapping import (
     HumanReferences,
     SegmentPoint,
@@ -90,7 +91,29 @@ def human_points(loaded: LoadedScenario) -> dict[str, SegmentPoint]:
             for name, link in loaded.scenario.links.items() if link.human is not None}
 
 
-def motion_references(loaded: LoadedScenario, robot: RobotModel) -> KeyframeReferences | HumanReferences:
+def live_references(loaded: LoadedScenario, robot: RobotModel) -> LiveReferences:
+    """Listen to the scenario's MVN stream and wait for its first sample (the mapping's reference pose)."""
+    from mcret.motion.mvn_stream import MvnReceiver, parse_url
+
+    spec = loaded.scenario.motion
+    assert isinstance(spec, StreamMotion)
+    host, port = parse_url(spec.url)
+    receiver = MvnReceiver(host, port, spec.character).start()
+    points = {name: SegmentPoint(link.human, np.asarray(link.human_offset or (0.0, 0.0, 0.0), dtype=float))
+              for name, link in loaded.scenario.links.items() if link.human is not None}
+    base, sole = robot_base_and_sole(robot)
+    refs = LiveReferences(receiver, points, base, base[2] - sole, spec.scale, spec.pelvis, spec.floor, spec.silence,
+                          spec.resume, spec.velocity_window)
+    try:
+        refs.wait_first(spec.wait)
+    except Exception:
+        receiver.close()
+        raise
+    return refs
+
+
+def motion_references(loaded: LoadedScenario, robot: RobotModel
+                      ) -> KeyframeReferences | HumanReferences | LiveReferences:
     """The scenario's motion source as link references in the robot's world (track names: for keyframes
     the track names, for a motion file the link names)."""
     motion = loaded.scenario.motion
@@ -98,6 +121,8 @@ def motion_references(loaded: LoadedScenario, robot: RobotModel) -> KeyframeRefe
         tracks = {name: KeyframeTrack([k.t for k in frames], [list(k.xyz) for k in frames])
                   for name, frames in motion.links.items()}
         return KeyframeReferences(tracks, motion.end)
+    if isinstance(motion, StreamMotion):
+        return live_references(loaded, robot)
     assert loaded.motion is not None
     base, sole = robot_base_and_sole(robot)
     scale = motion.scale if motion.scale != "auto" else auto_scale(loaded.motion, motion.pelvis, base[2] - sole,
@@ -132,6 +157,31 @@ def extracted_events(loaded: LoadedScenario, motion: Motion | None = None) -> li
                               DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell),
                               SmoothingSpec(spec.filter.window, spec.filter.order))
     return [Event(link=e.link, surface=e.surface, t=round(e.t, 3), type=e.type) for e in found]
+
+
+def _check_stream(s: Scenario, spec: StreamMotion, problems: _Problems) -> None:
+    """A live motion names MVN segments and gives contact points as offsets (the stream has no points)."""
+    from mcret.motion.mvn_stream import MVN_SEGMENTS, parse_url
+
+    add = problems.add
+    try:
+        parse_url(spec.url)
+    except InputError as exc:
+        add(("motion", "url"), str(exc))
+    if spec.pelvis not in MVN_SEGMENTS:
+        add(("motion", "pelvis"), f"not an MVN segment: {spec.pelvis!r}", near=[spec.pelvis], among=list(MVN_SEGMENTS))
+    for lname, link in s.links.items():
+        if link.human is None:
+            if link.track:
+                add(("links", lname), f"link {lname!r} is tracked but names no human segment (human: ...)", key=True)
+        elif link.human not in MVN_SEGMENTS:
+            add(("links", lname, "human"), f"not an MVN segment: {link.human!r}", near=[link.human],
+                among=list(MVN_SEGMENTS))
+        if link.human_point is not None:
+            add(("links", lname, "human_point"), "the MVN stream carries no named points: give human_offset "
+                "[x, y, z] in the segment frame instead")
+    if s.events == "auto":
+        add(("events",), "events: auto needs a recording (a motion file); a live stream has none")
 
 
 def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, surfaces: dict[str, str],
@@ -217,6 +267,9 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
                     key=True, near=[track], among=list(motion.links))
         end = motion.end if motion.end is not None else max((k[-1].t for k in motion.links.values() if k),
                                                              default=0.0)
+    elif isinstance(motion, StreamMotion):
+        end = math.inf
+        _check_stream(s, motion, problems)
     else:
         end = _check_motion_file(s, motion, recording_motion, surfaces, problems)
     if s.events != "auto":

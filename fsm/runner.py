@@ -30,6 +30,7 @@ from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.metrics import compute_metrics, support_margins
 from mcret.fsm.runlog import RunLog, write_json
+from mcret.motion.live import LiveReferences
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
@@ -128,6 +129,12 @@ class Runner:
         self.failed_in_a_row = 0
         self.held_ticks = 0
         self.min_base_height = math.inf
+        refs = self.ctx.references
+        self.live = isinstance(refs, LiveReferences)
+        if self.live:
+            self.options.realtime = True  # a person moves in real time
+        self.latency: list[float] = []  # per tick [s]; NaN when the tick reused an older sample
+        self._last_arrival: float | None = None
         self.late_ticks = 0  # --realtime: ticks that ended more than one period behind the wall clock
         self.max_lag = 0.0
 
@@ -167,7 +174,30 @@ class Runner:
             "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
             "realtime": {"paced": True, "late_ticks": self.late_ticks, "max_lag_ms": self.max_lag * 1e3}
             if self.options.realtime else {"paced": False},
+            "stream": self._stream_summary() if self.live else None,
         }
+
+    def _stream_summary(self) -> dict[str, Any]:
+        refs = self.ctx.references
+        assert isinstance(refs, LiveReferences)
+        lat = np.asarray(self.latency)
+        lat = lat[np.isfinite(lat)]
+        return {"receiver": refs.receiver.stats.as_dict(), "stalls": refs.stalls,
+                "latency_median_ms": float(np.median(lat) * 1e3) if lat.size else None,
+                "latency_p99_ms": float(np.percentile(lat, 99) * 1e3) if lat.size else None,
+                "control_period_ms": self.loaded.scenario.dt * 1e3}
+
+    def _announce(self) -> None:
+        """Tell the performer initialisation is done (banner, and espeak-ng when installed)."""
+        if not self.options.progress:
+            return
+        print("\n" + "=" * 60 + "\n  initialization done — you may start moving\n" + "=" * 60, file=sys.stderr)
+        import shutil
+        import subprocess
+
+        if shutil.which("espeak-ng"):
+            subprocess.Popen(["espeak-ng", "initialization done"], stdout=subprocess.DEVNULL,
+                             stderr=subprocess.DEVNULL)
 
     def _metrics(self, wall: float) -> dict[str, Any]:
         """Tracking, slip, CoM-margin, collision and timing metrics of the log (see :mod:`mcret.fsm.metrics`)."""
@@ -253,7 +283,7 @@ class Runner:
         wall0 = time.perf_counter()
         try:
             self.backend.connect(self.robot, self.ctx.scene, initial_configuration(self.robot, s), s.dt)
-            result, reason = self._loop(wall0)
+            result, reason = self._loop()
         except KeyboardInterrupt:
             result, reason = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         except RunFailed as exc:  # e.g. a hardware backend's watchdog or safety layer
@@ -265,6 +295,10 @@ class Runner:
             try:
                 self.backend.close()
             finally:
+                if self.live:
+                    ctx_refs = self.ctx.references
+                    assert isinstance(ctx_refs, LiveReferences)
+                    ctx_refs.receiver.close()
                 self.log.save(folder / "log.npz")
                 summary = self._summary(result, reason, wall)
                 write_json(folder / "summary.json", summary)  # first without the metrics: nothing is lost
@@ -274,7 +308,9 @@ class Runner:
             print(file=sys.stderr)
         return RunResult(EXIT_OK if result == "success" else EXIT_RUN_FAILED, folder, summary)
 
-    def _loop(self, wall0: float) -> tuple[str, str | None]:
+    def _loop(self) -> tuple[str, str | None]:
+        if self.live:  # the receiver thread must not wait 5 ms for the interpreter lock behind the QP
+            sys.setswitchinterval(0.0005)
         ctx, machine, backend, robot = self.ctx, self.machine, self.backend, self.robot
         dt = self.loaded.scenario.dt
         limit = self.options.duration or self.loaded.scenario.duration
@@ -283,6 +319,7 @@ class Runner:
         state_index = {n: i for i, n in enumerate(STATES)}
         machine.start()
         signal.signal(signal.SIGTERM, _terminate)
+        wall0 = time.perf_counter()  # pacing and progress count from the first tick
         while True:
             t0 = time.perf_counter()
             measured = backend.read() if not ctx.on_lifter else None
@@ -290,7 +327,10 @@ class Runner:
             q, v = (measured.q, measured.v) if closed and measured is not None else (self.q_cmd, self.v_cmd)
             ctx.state.update(q, v)
             t1 = time.perf_counter()
+            before = machine.state
             machine.tick()
+            if before == "Init" and machine.state == "Track" and self.live:
+                self._announce()
             if ctx.lower_request:  # Init asks to be put on the ground
                 ctx.lower_request = False
                 q_down = grounded_configuration(self.controller, ctx.state.q)
@@ -317,6 +357,11 @@ class Runner:
             else:
                 backend.write(Command(sol.qdd, sol.tau, q_next, v_next))
                 self.q_cmd, self.v_cmd = q_next, v_next
+            if self.live:  # arrival → the first command that uses the sample
+                arrival = getattr(ctx.references, "last_arrival", None)
+                fresh = arrival is not None and arrival != self._last_arrival
+                self.latency.append(time.time() - arrival if fresh and arrival is not None else math.nan)
+                self._last_arrival = arrival
             t3 = time.perf_counter()
             if measured is not None:
                 problem = self._check(measured)
@@ -374,6 +419,8 @@ class Runner:
             relaxed=int(sol.relaxed), update_time=self.timing["update"][-1], backend_time=self.timing["backend"][-1],
             tick_time=self.timing["tick"][-1], on_lifter=int(ctx.on_lifter), self_distance=self.self_distance,
             tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
+            stream_latency=self.latency[-1] if self.live and self.latency else math.nan,
+            stream_stalled=int(getattr(ctx.references, "stalled", False)),
         )
 
 

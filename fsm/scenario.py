@@ -199,7 +199,33 @@ class FileMotion(Strict):
     recording: dict[str, Body] = Field(default_factory=dict)
 
 
-MotionSpec = Annotated[KeyframeMotion | FileMotion, Field(discriminator="type")]
+class StreamMotion(Strict):
+    """Live motion from the Xsens MVN network streamer (UDP, message type 02); runs paced in real time
+    until interrupted or ``--duration``.
+
+    Attributes:
+        url: where to listen, ``udp://HOST:PORT`` (MVN's default port 9763).
+        character: the streamed character to follow.
+        scale, pelvis, floor: as for a motion file (the first sample received is the reference pose).
+        silence: no sample for this long [s] → the targets freeze and the robot holds.
+        resume: when samples come back, blend to them over this time [s].
+        velocity_window: span of the causal velocity estimate [s].
+        wait: how long to wait for the first sample at start [s].
+    """
+
+    type: Literal["stream"]
+    url: str = "udp://0.0.0.0:9763"
+    character: int = Field(0, ge=0, le=255)
+    scale: Literal["auto"] | Annotated[float, Field(gt=0)] = "auto"
+    pelvis: str = "Pelvis"
+    floor: float = 0.0
+    silence: float = Field(0.2, gt=0)
+    resume: float = Field(0.5, ge=0)
+    velocity_window: float = Field(0.1, gt=0)
+    wait: float = Field(10.0, gt=0)
+
+
+MotionSpec = Annotated[KeyframeMotion | FileMotion | StreamMotion, Field(discriminator="type")]
 
 
 class LinkSpec(Strict):
