@@ -154,6 +154,8 @@ def _events(args: argparse.Namespace) -> int:
         raise InputError(f"{args.scenario}: motion.recording is empty: no surface to detect contacts with")
     loaded.motion = motion
     events = extracted_events(loaded, motion)
+    if args.online:
+        return _online_comparison(loaded, motion, events, args.delay)
     print(f"# {len(events)} contact events extracted from {args.motion} ({motion.times.size} frames, "
           f"{motion.duration:.2f} s)")
     print("events:")
@@ -211,6 +213,34 @@ def _stream(args: argparse.Namespace) -> int:
           file=sys.stderr)
     counts = stream_motion(motion, host, port, opt)
     print(f"sent {counts['sent']} samples, dropped {counts['dropped']}", file=sys.stderr)
+    return EXIT_OK
+
+
+def _online_comparison(loaded: object, motion: object, offline: list, delay: float) -> int:
+    """Run the online detector sample by sample over the recording; compare with the offline events."""
+    from mcret.fsm.loader import LoadedScenario, human_points, scene_of
+    from mcret.fsm.scenario import FileMotion
+    from mcret.motion.events import ContactEvent, DetectionParams
+    from mcret.motion.mapping import point_trajectory
+    from mcret.motion.model import Motion
+    from mcret.motion.online_events import OnlineDetector, compare
+
+    assert isinstance(loaded, LoadedScenario) and isinstance(motion, Motion)
+    spec = loaded.scenario.motion
+    assert isinstance(spec, FileMotion)
+    d = spec.detection
+    initial = {n: link.contact for n, link in loaded.scenario.links.items() if link.contact}
+    detector = OnlineDetector(scene_of(spec.recording).surfaces,
+                              DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell), delay,
+                              {k: v for k, v in initial.items() if v is not None})
+    points = {name: point_trajectory(motion, point) for name, point in human_points(loaded).items()}
+    for k, t in enumerate(motion.times):
+        detector.update(float(t), {name: p[k] for name, p in points.items()})
+    detected = detector.finish()
+    result = compare([x.event for x in detected], [ContactEvent(e.link, e.surface, e.t, e.type) for e in offline])
+    result["detection_delays_s"] = [round(x.detected_at - x.event.t, 4) for x in detected]
+    result["delay_s"] = delay
+    print(json.dumps(result, indent=2))
     return EXIT_OK
 
 
@@ -282,6 +312,9 @@ def build_parser() -> argparse.ArgumentParser:
     events.add_argument("--plot", help="write a timeline PNG")
     events.add_argument("--noise", type=float, default=0.0, help="add Gaussian noise [m] to positions (tests)")
     events.add_argument("--seed", type=int, default=0, help="seed of --noise")
+    events.add_argument("--online", action="store_true",
+                        help="run the online detector over the recording and compare it with the offline extractor")
+    events.add_argument("--delay", type=_duration, default=0.1, help="online confirmation delay (default 0.1 s)")
     events.set_defaults(func=_events)
 
     stream = sub.add_parser("stream", help="replay a recording as an Xsens MVN network stream (UDP)")
