@@ -207,14 +207,19 @@ def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, sur
                 near=[link.human_point], among=list(motion.points.get(link.human, {})))
         if link.human_point is not None and link.human_offset is not None:
             add(("links", lname, "human_offset"), "give human_point or human_offset, not both")
-    recorded = scene_of(spec.recording).surfaces
-    for name in recorded:
-        if name not in surfaces:
-            body = next(b for b, x in spec.recording.items()
-                        if name in ([x.surface] if isinstance(x, PlaneBody) else [f.name for f in x.surfaces]))
-            add(("motion", "recording", body), f"recording surface {name!r} is not a surface of the robot's "
-                "environment (the events name environment surfaces)", key=True, near=[name], among=list(surfaces))
+    _check_recording(spec.recording, surfaces, problems)
     return motion.duration
+
+
+def _check_recording(recording: dict[str, Body], surfaces: dict[str, str], problems: _Problems) -> None:
+    """Recording surfaces must be named like the robot environment's (events name those)."""
+    for name in scene_of(recording).surfaces:
+        if name not in surfaces:
+            body = next(b for b, x in recording.items()
+                        if name in ([x.surface] if isinstance(x, PlaneBody) else [f.name for f in x.surfaces]))
+            problems.add(("motion", "recording", body), f"recording surface {name!r} is not a surface of the robot's "
+                         "environment (the events name environment surfaces)", key=True, near=[name],
+                         among=list(surfaces))
 
 
 def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _Problems,
@@ -270,9 +275,16 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
     elif isinstance(motion, StreamMotion):
         end = math.inf
         _check_stream(s, motion, problems)
+        _check_recording(motion.recording, surfaces, problems)
     else:
         end = _check_motion_file(s, motion, recording_motion, surfaces, problems)
-    if s.events != "auto":
+    if s.events == "online":
+        if not isinstance(motion, StreamMotion):
+            add(("events",), "events: online detects the contact changes in a live stream (motion: {type: stream})")
+        elif not motion.recording:
+            add(("motion", "recording"), "events: online needs the recording environment (where the person touches "
+                "what) under motion.recording", key=True)
+    elif s.events != "auto":
         check_events(s, s.events, surfaces, end, problems)
     elif not isinstance(motion, FileMotion):
         add(("events",), "events: auto extracts the events from a motion file; this motion has none")
@@ -371,7 +383,7 @@ def load_scenario(path: str | Path) -> LoadedScenario:
     if problems.messages:
         raise InputError("\n".join(problems.messages))
     loaded = LoadedScenario(Path(path), scenario, doc, module, motion,
-                            list(scenario.events) if scenario.events != "auto" else [])
+                            list(scenario.events) if isinstance(scenario.events, list) else [])
     if scenario.events == "auto":
         loaded.events = extracted_events(loaded)
         surfaces = set(build_scene(scenario).surfaces)

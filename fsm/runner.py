@@ -30,9 +30,11 @@ from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.metrics import compute_metrics, support_margins
 from mcret.fsm.runlog import RunLog, write_json
+from mcret.fsm.scenario import StreamMotion
 from mcret.motion.live import LiveReferences
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
+from mcret.states.context import ContactEvent
 from mcret.tasks.solver import QPError
 
 MAX_HELD_TICKS = 20  # consecutive ticks the last command may be reused when no QP converges
@@ -133,6 +135,9 @@ class Runner:
         self.live = isinstance(refs, LiveReferences)
         if self.live:
             self.options.realtime = True  # a person moves in real time
+        self.online = self._online_detector()
+        self._online_counter = -1
+        self._queued_contact = {n: lk.contact for n, lk in self.ctx.links.items()}
         self.latency: list[float] = []  # per tick [s]; NaN when the tick reused an older sample
         self._last_arrival: float | None = None
         self.late_ticks = 0  # --realtime: ticks that ended more than one period behind the wall clock
@@ -177,12 +182,56 @@ class Runner:
             "stream": self._stream_summary() if self.live else None,
         }
 
+    def _online_detector(self) -> Any:
+        """``events: online``: the detector fed with the live stream's human contact points."""
+        s = self.loaded.scenario
+        if s.events != "online" or not isinstance(s.motion, StreamMotion):
+            return None
+        from mcret.fsm.loader import scene_of
+        from mcret.motion.events import DetectionParams
+        from mcret.motion.online_events import OnlineDetector
+
+        d = s.motion.detection
+        initial = {n: lk.contact for n, lk in self.ctx.links.items() if lk.contact is not None}
+        return OnlineDetector(scene_of(s.motion.recording).surfaces,
+                              DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell),
+                              s.motion.online_delay, initial)
+
+    def _detect_online(self) -> None:
+        """Feed the newest sample to the online detector; queue the changes it confirms as events η."""
+        refs = self.ctx.references
+        assert isinstance(refs, LiveReferences) and self.online is not None
+        sample = refs.receiver.latest()
+        if sample is None or sample.counter == self._online_counter:
+            return
+        self._online_counter = sample.counter
+        for e in self.online.update(sample.time_code / 1000.0, refs.human_points(sample)):
+            if e.link not in self.ctx.links:
+                continue
+            now = self._queued_contact.get(e.link)
+            if (e.type == "enter" and now is not None) or (e.type == "leave" and now != e.surface):
+                continue  # inconsistent with the contacts already queued
+            self._queued_contact[e.link] = e.surface if e.type == "enter" else None
+            self.ctx.events.append(ContactEvent(e.link, e.surface, max(self.ctx.clock.t, 0.0), e.type))
+
+    def _stream_time(self) -> float:
+        """Time code [s] of the newest streamed sample (NaN when not live)."""
+        refs = self.ctx.references
+        if not isinstance(refs, LiveReferences):
+            return math.nan
+        sample = refs.receiver.latest()
+        return sample.time_code / 1000.0 if sample is not None else math.nan
+
     def _stream_summary(self) -> dict[str, Any]:
         refs = self.ctx.references
         assert isinstance(refs, LiveReferences)
         lat = np.asarray(self.latency)
         lat = lat[np.isfinite(lat)]
-        return {"receiver": refs.receiver.stats.as_dict(), "stalls": refs.stalls,
+        online = None
+        if self.online is not None:
+            online = [{"link": x.event.link, "surface": x.event.surface, "type": x.event.type,
+                       "estimated_t_s": x.event.t, "detected_at_s": x.detected_at} for x in self.online.finish()]
+        return {"receiver": refs.receiver.stats.as_dict(), "stalls": refs.stalls, "online_events": online,
                 "latency_median_ms": float(np.median(lat) * 1e3) if lat.size else None,
                 "latency_p99_ms": float(np.percentile(lat, 99) * 1e3) if lat.size else None,
                 "control_period_ms": self.loaded.scenario.dt * 1e3}
@@ -327,6 +376,8 @@ class Runner:
             q, v = (measured.q, measured.v) if closed and measured is not None else (self.q_cmd, self.v_cmd)
             ctx.state.update(q, v)
             t1 = time.perf_counter()
+            if self.online is not None and ctx.clock.running:
+                self._detect_online()
             before = machine.state
             machine.tick()
             if before == "Init" and machine.state == "Track" and self.live:
@@ -421,6 +472,7 @@ class Runner:
             tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
             stream_latency=self.latency[-1] if self.live and self.latency else math.nan,
             stream_stalled=int(getattr(ctx.references, "stalled", False)),
+            stream_time=self._stream_time(),
         )
 
 

@@ -211,6 +211,9 @@ class StreamMotion(Strict):
         resume: when samples come back, blend to them over this time [s].
         velocity_window: span of the causal velocity estimate [s].
         wait: how long to wait for the first sample at start [s].
+        recording: the environment where the person is (recording frame), for ``events: online``.
+        detection: the contact thresholds of ``events: online`` (those of the offline extractor).
+        online_delay: how long a contact change must persist before it is acted on [s].
     """
 
     type: Literal["stream"]
@@ -223,6 +226,9 @@ class StreamMotion(Strict):
     resume: float = Field(0.5, ge=0)
     velocity_window: float = Field(0.1, gt=0)
     wait: float = Field(10.0, gt=0)
+    recording: dict[str, Body] = Field(default_factory=dict)
+    detection: DetectionSpec = DetectionSpec()
+    online_delay: float = Field(0.1, gt=0, description="events: online — confirmation delay [s]")
 
 
 MotionSpec = Annotated[KeyframeMotion | FileMotion | StreamMotion, Field(discriminator="type")]
@@ -371,7 +377,7 @@ class Scenario(Strict):
         links: the links of interest by name: robot link, human segment / track, initial contact.
         gain_profiles: reusable gain blocks, referenced by name from ``gains``.
         gains: gains per phase, or the name of a profile in ``gain_profiles``.
-        events: contact changes η = (link, surface, t, enter/leave), in time order, or ``auto``.
+        events: contact changes η = (link, surface, t, enter/leave), in time order, ``auto`` or ``online``.
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
         release: before a contact is removed, the CoM moves over the support that remains.
         init: kinematic initialisation on the lifter.
@@ -395,8 +401,9 @@ class Scenario(Strict):
     links: dict[str, LinkSpec]
     gain_profiles: dict[str, Gains] = Field(default_factory=dict)
     gains: Gains | str = Gains()
-    events: list[Event] | Literal["auto"] = Field(
-        default_factory=list, description="the contact changes, or auto: extracted from the motion file")
+    events: list[Event] | Literal["auto", "online"] = Field(
+        default_factory=list, description="the contact changes; auto: extracted from the motion file; online: "
+        "detected while a live stream comes in")
     stabilize: StabilizeSpec = StabilizeSpec()
     release: ReleaseSpec = ReleaseSpec()
     init: InitSpec = InitSpec()

@@ -90,13 +90,17 @@ def _boundary_time(times: np.ndarray, raw: np.ndarray, smoothed: np.ndarray, lev
     takes 0.3 s of the interval.
     """
     top = level + 2.0 * params.leave_distance
+    steps = np.diff(times)
+    step = float(np.median(steps[steps > 0])) if np.any(steps > 0) else 0.0
+    if step <= 0:
+        return float(times[index])
     k = index
     while 0 <= k - direction < times.size and smoothed[k - direction] <= top:  # walk out along the free side
         k -= direction
-        if abs(k - index) * (times[1] - times[0]) > 1.0:
+        if abs(k - index) * step > 1.0:
             break
     free_end = k
-    contact_end = int(np.clip(index + direction * round(0.3 / (times[1] - times[0])), 0, times.size - 1))
+    contact_end = int(np.clip(index + direction * round(0.3 / step), 0, times.size - 1))
     lo_i, hi_i = sorted((free_end, contact_end))
     t, y = times[lo_i:hi_i + 1], raw[lo_i:hi_i + 1] - level
     keep = np.isfinite(y)

@@ -98,6 +98,14 @@ class LiveReferences:
             self.scale = float(self.scale_option)
         self._origin_targets = {name: self._map(sample, point) for name, point in self.points.items()}
 
+    def human_points(self, sample: Sample) -> dict[str, np.ndarray]:
+        """Each track's human contact point in the recording frame [m] (for online contact detection)."""
+        out = {}
+        for name, point in self.points.items():
+            k = MVN_SEGMENTS.index(point.segment)
+            out[name] = sample.positions[k] + _rotation(sample.quaternions[k]) @ point.offset
+        return out
+
     def _map(self, sample: Sample, point: SegmentPoint) -> np.ndarray:
         assert self._origin is not None
         k = MVN_SEGMENTS.index(point.segment)

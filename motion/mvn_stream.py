@@ -327,7 +327,8 @@ def stream_motion(motion: object, host: str, port: int, options: StreamOptions |
             if stop is not None and stop.is_set():
                 return {"sent": sent, "dropped": dropped}
             counter += 1
-            for datagram in encode_pose(counter, 0, positions[0], quats[0], opt.character, opt.max_items):
+            stamp = time_code_ms(time.perf_counter() - start)
+            for datagram in encode_pose(counter, stamp, positions[0], quats[0], opt.character, opt.max_items):
                 sock.sendto(datagram, (host, port))
             sent += 1
             time.sleep(1.0 / motion.rate)
