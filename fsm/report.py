@@ -50,6 +50,21 @@ def _shade_contacts(ax: Any, time: np.ndarray, contact: np.ndarray) -> None:
         ax.axvspan(time[a], time[min(b, time.size - 1)], color="0.85", lw=0)
 
 
+def _save(fig: Any, ax: Any, path: Path, xlabel: str, ylabel: str, title: str, legend: int | None = None) -> Path:
+    """Label, lay out, write and close a one-axis figure."""
+    import matplotlib.pyplot as plt
+
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    if legend:
+        ax.legend(fontsize=legend, ncol=2 if legend < 8 else 1)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def figures(run_dir: str | Path) -> list[Path]:
     """Write the PNG figures into the run folder; return their paths."""
     import matplotlib
@@ -97,27 +112,16 @@ def figures(run_dir: str | Path) -> list[Path]:
     ax.plot(time, margins * 1000, color="tab:purple")
     ax.axhline(0, color="k", lw=0.8)
     _events(ax, summary)
-    ax.set_xlabel("control time [s]")
-    ax.set_ylabel("CoM margin [mm]")
-    ax.set_title("CoM ground projection inside the support polygon (> 0: inside)")
-    fig.tight_layout()
-    out.append(folder / "com_margin.png")
-    fig.savefig(out[-1])
-    plt.close(fig)
+    out.append(_save(fig, ax, folder / "com_margin.png", "control time [s]", "CoM margin [mm]",
+                     "CoM ground projection inside the support polygon (> 0: inside)"))
 
     fig, ax = plt.subplots(figsize=(9, 3.5), dpi=100)
     for i, n in enumerate(names):
         line, = ax.plot(time, log["qp_normal_force"][:, i], lw=1.0, label=f"{n} (QP)")
         ax.plot(time, log["sim_normal_force"][:, i], lw=0.6, ls="--", color=line.get_color(), label=f"{n} (measured)")
     _events(ax, summary)
-    ax.set_xlabel("control time [s]")
-    ax.set_ylabel("normal force [N]")
-    ax.legend(fontsize=7, ncol=2)
-    ax.set_title("contact normal forces")
-    fig.tight_layout()
-    out.append(folder / "contact_forces.png")
-    fig.savefig(out[-1])
-    plt.close(fig)
+    out.append(_save(fig, ax, folder / "contact_forces.png", "control time [s]", "normal force [N]",
+                     "contact normal forces", legend=7))
 
     fig, ax = plt.subplots(figsize=(9, 3.2), dpi=100)
     tracking = log["tracking"].astype(bool) if "tracking" in log else ~log["in_contact"].astype(bool)
@@ -125,14 +129,8 @@ def figures(run_dir: str | Path) -> list[Path]:
         err = np.linalg.norm(log["link_pos"][:, i] - log["link_ref"][:, i], axis=1)
         ax.plot(time, np.where(tracking[:, i], err * 1000, np.nan), lw=1.0, label=n)
     _events(ax, summary)
-    ax.set_xlabel("control time [s]")
-    ax.set_ylabel("tracking error [mm]")
-    ax.legend(fontsize=8)
-    ax.set_title("task errors while tracking")
-    fig.tight_layout()
-    out.append(folder / "task_errors.png")
-    fig.savefig(out[-1])
-    plt.close(fig)
+    out.append(_save(fig, ax, folder / "task_errors.png", "control time [s]", "tracking error [mm]",
+                     "task errors while tracking", legend=8))
 
     fig, ax = plt.subplots(figsize=(9, 3.2), dpi=100)
     top = max(1.0, float(np.percentile(log["tick_time"], 99.5)) * 1000) if "tick_time" in log else 10.0
@@ -140,15 +138,9 @@ def figures(run_dir: str | Path) -> list[Path]:
     for key in ("update_time", "build_time", "solve_time", "backend_time", "tick_time"):
         if key in log:
             ax.hist(log[key] * 1000, bins=bins, histtype="step", label=key.removesuffix("_time"))
-    ax.set_xlabel("time per tick [ms]")
-    ax.set_ylabel("ticks")
     ax.set_yscale("log")
-    ax.legend(fontsize=8)
-    ax.set_title(f"per-tick timing (real-time factor {summary.get('real_time_factor') or 0:.2f}x)")
-    fig.tight_layout()
-    out.append(folder / "timing.png")
-    fig.savefig(out[-1])
-    plt.close(fig)
+    out.append(_save(fig, ax, folder / "timing.png", "time per tick [ms]", "ticks",
+                     f"per-tick timing (real-time factor {summary.get('real_time_factor') or 0:.2f}x)", legend=8))
     return out
 
 

@@ -50,3 +50,14 @@ def write(tmp_path: Path, data: dict, name: str = "scenario.yaml") -> Path:
     path = tmp_path / name
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
+
+
+def reach_table_scenario(tmp_path: Path) -> Path:
+    """The right hand reaches over the table and is put on it at t = 1.5 s (kinematic backend, 2 s)."""
+    events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
+    data = scenario_dict(events, end=2.0)
+    rest = data["motion"]["links"]["right_hand"][0]["xyz"]
+    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": rest}, {"t": 1.0, "xyz": [0.38, -0.22, 0.78]},
+                                             {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
+    data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
+    return write(tmp_path, data)

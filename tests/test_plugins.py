@@ -11,7 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from scenario_factory import scenario_dict, write
+from scenario_factory import reach_table_scenario, scenario_dict, write
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "mcret-servo-backend"
 
@@ -37,13 +37,7 @@ def test_out_of_tree_backend_is_discovered(installed: dict[str, str]) -> None:
 
 
 def test_out_of_tree_backend_runs_a_scenario(installed: dict[str, str], tmp_path: Path) -> None:
-    events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
-    data = scenario_dict(events, end=2.0)
-    rest = data["motion"]["links"]["right_hand"][0]["xyz"]
-    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": rest}, {"t": 1.0, "xyz": [0.38, -0.22, 0.78]},
-                                             {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
-    data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
-    path = write(tmp_path, data)
+    path = reach_table_scenario(tmp_path)
     run = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "run", str(path), "--backend", "servo",
                           "--out", str(tmp_path / "run"), "--quiet"], env=installed, capture_output=True, text=True,
                          timeout=300)

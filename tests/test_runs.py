@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from scenario_factory import scenario_dict, write
+from scenario_factory import reach_table_scenario, scenario_dict, write
 
 from mcret.backends.registry import available_backends, make_backend
 from mcret.errors import UnknownNameError
@@ -89,13 +89,7 @@ def test_scenario_written_from_the_guide_runs(tmp_path: Path) -> None:
 def kinematic_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A short run on the kinematic backend: the right hand reaches the table and is put on it."""
     tmp_path = tmp_path_factory.mktemp("kinematic")
-    events = [{"link": "right_hand", "surface": "table_top", "t": 1.5, "type": "enter"}]
-    data = scenario_dict(events, end=2.0)
-    rest = data["motion"]["links"]["right_hand"][0]["xyz"]
-    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": rest}, {"t": 1.0, "xyz": [0.38, -0.22, 0.78]},
-                                             {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
-    data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
-    path = write(tmp_path, data)
+    path = reach_table_scenario(tmp_path)
     assert main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"]) == 0
     return tmp_path / "run"
 
