@@ -46,7 +46,7 @@ gains:
   track: {stiffness: 40, weight: 1000}
   stabilize: {stiffness: 20, weight: 1000, normal_weight: 5000}
   com: {stiffness: 10, weight: 10000}
-  posture: {stiffness: 1, weight: 1}
+  posture: {stiffness: 1, weight: 10}   # live: no clock pauses, stronger null-space regulation
 
 stabilize: {t_epsilon: 1.0, completion: {distance: 0.005, angle_deg: 3.0, timeout: 3.0}, handoff: 0.1}
 init: {start: zero, lift: 0.05, tolerance: 0.01, timeout: 15.0, settle: 1.0}
