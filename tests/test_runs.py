@@ -21,7 +21,7 @@ TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 
 # The full scenario runs on PyBullet (10–25 s each) are opt-in, so the default suite stays deterministic:
 # MCRET_SCENARIO_RUNS=1 python -m pytest tests/test_runs.py. Measured on this machine (session 2): table.yaml
-# 7 of 7 runs at its 200 Hz physics step and 10 of 10 at 1 kHz; runs are not bit-reproducible (the
+# 15 of 15 runs at its 200 Hz physics step and 12 of 12 at 1 kHz; runs are not bit-reproducible (the
 # simulator and solver round differently from run to run), so a rare failure cannot be excluded.
 scenario_runs = pytest.mark.skipif(os.environ.get("MCRET_SCENARIO_RUNS") != "1",
                                    reason="full PyBullet scenario runs are opt-in: set MCRET_SCENARIO_RUNS=1")
