@@ -43,6 +43,7 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition("Release", "balanced", None, "remove_contact"),
     Transition("Track", "end", "Done"),
     Transition("Stabilize", "positioned", "Track", "add_contact"),
+    Transition("Stabilize", "cancelled", "Track", "skip_event"),  # live only: a contact the robot cannot make
     Transition("Release", "released", "Track"),
     *(Transition(s, "fail", "Failed") for s in ACTIVE),
 )
@@ -70,7 +71,7 @@ class RetargetingMachine:
         self.history: list[str] = []
         actions: dict[str, Callable[[], None]] = {
             "start_clock": self._start_clock, "add_contact": self._add_contact,
-            "remove_contact": self._remove_contact,
+            "remove_contact": self._remove_contact, "skip_event": self._skip_event,
         }
         states = [{"name": n, "on_enter": [self._entering(n)], "on_exit": [self._leaving(n)]} for n in STATES]
         transitions = [{"trigger": tr.output, "source": tr.source, "dest": tr.dest,
@@ -153,6 +154,17 @@ class RetargetingMachine:
         self._record("enter")
         self.ctx.executed[-1].update({"placement_error_m": distance, "placement_angle_deg": angle,
                                       "stabilize_pause_s": round(stabilize.waited, 6)})
+
+    def _skip_event(self) -> None:
+        ev = self.ctx.event
+        assert ev is not None
+        self._record("enter")
+        self.ctx.executed[-1].update({"skipped": True, "reason": self.ctx.skip_reason})
+        self.ctx.skip_reason = None
+        # the link may be touching the surface: treat it as just released (it lifts off facing the surface,
+        # its damper pair comes back once clear)
+        self.ctx.released_at[ev.link] = self.ctx.control_time
+        self.ctx.lifting[ev.link] = ev.surface
 
     def _remove_contact(self) -> None:
         ev = self.ctx.event

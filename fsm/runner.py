@@ -136,6 +136,8 @@ class Runner:
         if self.live:
             self.options.realtime = True  # a person moves in real time
         self.online = self._online_detector()
+        self.dropped_events = 0  # live: contacts over before the robot even started to make them
+        self.ctx.live = self.live
         self._online_counter = -1
         self._queued_contact = {n: lk.contact for n, lk in self.ctx.links.items()}
         self.latency: list[float] = []  # per tick [s]; NaN when the tick reused an older sample
@@ -212,7 +214,23 @@ class Runner:
             if (e.type == "enter" and now is not None) or (e.type == "leave" and now != e.surface):
                 continue  # inconsistent with the contacts already queued
             self._queued_contact[e.link] = e.surface if e.type == "enter" else None
+            if e.type == "leave" and self._drop_unmade_contact(e.link):
+                continue
             self.ctx.events.append(ContactEvent(e.link, e.surface, max(self.ctx.clock.t, 0.0), e.type))
+
+    def _drop_unmade_contact(self, link: str) -> bool:
+        """A leave for a contact the robot has not made yet: drop its enter (or cancel its Stabilize)."""
+        ctx = self.ctx
+        for k in range(len(ctx.events) - 1, ctx.next_event - 1, -1):
+            ev = ctx.events[k]
+            if ev.link == link and ev.type == "enter":
+                if k == ctx.next_event and self.machine.state == "Stabilize":
+                    ctx.cancel_event = True  # Stabilize outputs "cancelled" at its next tick
+                else:
+                    del ctx.events[k]
+                    self.dropped_events += 1
+                return True
+        return False
 
     def _stream_time(self) -> float:
         """Time code [s] of the newest streamed sample (NaN when not live)."""
@@ -231,7 +249,9 @@ class Runner:
         if self.online is not None:
             online = [{"link": x.event.link, "surface": x.event.surface, "type": x.event.type,
                        "estimated_t_s": x.event.t, "detected_at_s": x.detected_at} for x in self.online.finish()]
+        skipped = [e for e in self.ctx.executed if e.get("skipped")]
         return {"receiver": refs.receiver.stats.as_dict(), "stalls": refs.stalls, "online_events": online,
+                "contacts_skipped": len(skipped), "contacts_dropped": self.dropped_events,
                 "latency_median_ms": float(np.median(lat) * 1e3) if lat.size else None,
                 "latency_p99_ms": float(np.percentile(lat, 99) * 1e3) if lat.size else None,
                 "control_period_ms": self.loaded.scenario.dt * 1e3}

@@ -150,6 +150,9 @@ class Context:
     control_time: float = 0.0
     nominal_base: pin.SE3 = field(default_factory=pin.SE3.Identity)
     on_lifter: bool = True
+    live: bool = False  # the motion streams in: time cannot wait, an event the robot cannot make is skipped
+    cancel_event: bool = False  # live: the next event's contact is over before the robot made it
+    skip_reason: str | None = None
     lower_request: bool = False
     failure_reason: str | None = None
     executed: list[dict[str, object]] = field(default_factory=list)

@@ -101,11 +101,18 @@ class Stabilize(TrackingState):
             lift = max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)), 0.3)
             self.position_task.set_target(self.target + self.normal * self.approach * lift)
         ok, distance, angle = self.positioned(ctx)
+        if ctx.cancel_event:  # live: the person has already left the surface again
+            ctx.skip_reason = f"the {event.link} contact ended before it was positioned"
+            return "cancelled"
         if ok and ctx.clock.paused:
             return "positioned"
         if self.waited > ctx.stabilize.timeout:
-            ctx.failure_reason = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.timeout} s "
-                                  f"after t = {event.t} s (distance {distance * 1000:.1f} mm, angle {angle:.1f}°)")
+            message = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.timeout} s "
+                       f"after t = {event.t} s (distance {distance * 1000:.1f} mm, angle {angle:.1f}°)")
+            if ctx.live:  # the person moves on: skip this contact rather than stop
+                ctx.skip_reason = message
+                return "cancelled"
+            ctx.failure_reason = message
             return "fail"
         return None
 
@@ -114,3 +121,4 @@ class Stabilize(TrackingState):
         super().teardown(ctx)
         ctx.clock.paused = False
         ctx.stabilizing = None
+        ctx.cancel_event = False

@@ -187,6 +187,33 @@ def test_stabilize_timeout_fails_the_run(tmp_path):
     assert ctrl.machine.history == ["Init", "Track", "Stabilize", "Failed"]
 
 
+def test_live_skips_a_contact_it_cannot_make_instead_of_failing(tmp_path):
+    """Live (time cannot wait): a Stabilize that times out, or whose contact the person has already ended,
+    goes back to Track with the event recorded as skipped; offline the same timeout fails the run."""
+    events = [ev("right_hand", 1.0, "enter"), ev("left_hand", 2.0, "enter")]
+    loaded = load_scenario(write(tmp_path, scenario_dict(events, end=4.0, stabilize={
+        "t_epsilon": 0.5, "handoff": 0.0, "completion": {"timeout": 0.2}})))
+    ctrl = build_controller(loaded, load_robot("jvrc1"))  # the real criterion: the hands never move here
+    ctx, machine = ctrl.ctx, ctrl.machine
+    ctx.live = True
+    cancelled_at = None
+    for _ in range(3000):
+        machine.tick()
+        ctx.lower_request = False
+        if machine.state == "Stabilize" and ctx.event is not None and ctx.event.link == "left_hand":
+            if cancelled_at is None:
+                ctx.cancel_event = True  # what the runner does when the person leaves the surface again
+                cancelled_at = ctx.control_time
+        if machine.finished:
+            break
+    assert machine.state == "Done"
+    assert machine.history == ["Init", "Track", "Stabilize", "Track", "Stabilize", "Track", "Done"]
+    first, second = ctx.executed
+    assert first["skipped"] and "not positioned 0.2 s after" in first["reason"]
+    assert second["skipped"] and second["reason"] == "the left_hand contact ended before it was positioned"
+    assert ctx.E1 == ["right_foot", "left_foot"] and not ctx.cancel_event
+
+
 def test_mermaid_lists_every_transition():
     from mcret.fsm.machine import TRANSITIONS, mermaid
 
