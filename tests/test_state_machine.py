@@ -196,14 +196,14 @@ def test_live_skips_a_contact_it_cannot_make_instead_of_failing(tmp_path):
     ctrl = build_controller(loaded, load_robot("jvrc1"))  # the real criterion: the hands never move here
     ctx, machine = ctrl.ctx, ctrl.machine
     ctx.live = True
-    cancelled_at = None
+    cancelled = False
     for _ in range(3000):
         machine.tick()
         ctx.lower_request = False
-        if machine.state == "Stabilize" and ctx.event is not None and ctx.event.link == "left_hand":
-            if cancelled_at is None:
-                ctx.cancel_event = True  # what the runner does when the person leaves the surface again
-                cancelled_at = ctx.control_time
+        left = machine.state == "Stabilize" and ctx.event is not None and ctx.event.link == "left_hand"
+        if left and not cancelled:
+            ctx.cancel_event = True  # what the runner does when the person leaves the surface again
+            cancelled = True
         if machine.finished:
             break
     assert machine.state == "Done"
