@@ -165,6 +165,8 @@ class RetargetingMachine:
         # its damper pair comes back once clear)
         self.ctx.released_at[ev.link] = self.ctx.control_time
         self.ctx.lifting[ev.link] = ev.surface
+        if not self.ctx.cancel_event:  # timed out while the person still touches: hover until they leave
+            self.ctx.hovering[ev.link] = ev.surface
 
     def _remove_contact(self) -> None:
         ev = self.ctx.event

@@ -214,6 +214,10 @@ class Runner:
             if (e.type == "enter" and now is not None) or (e.type == "leave" and now != e.surface):
                 continue  # inconsistent with the contacts already queued
             self._queued_contact[e.link] = e.surface if e.type == "enter" else None
+            if e.type == "leave" and self.ctx.hovering.pop(e.link, None) is not None:
+                continue  # the end of a contact the robot skipped: it just stops hovering
+            if e.type == "enter":
+                self.ctx.hovering.pop(e.link, None)
             if e.type == "leave" and self._drop_unmade_contact(e.link):
                 continue
             self.ctx.events.append(ContactEvent(e.link, e.surface, max(self.ctx.clock.t, 0.0), e.type))

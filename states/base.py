@@ -87,6 +87,12 @@ class TrackingState(State):
             p, v, a = ctx.reference(name, t)
             if ctx.clock.paused:  # time stands still: hold the reference, no feed-forward
                 v, a = np.zeros(3), np.zeros(3)
+            if name in ctx.hovering:  # live, contact skipped: stay above the surface the person touches
+                surface = ctx.surface(ctx.hovering[name])
+                height = surface.height_of(p)
+                if surface.contains(p, margin=-0.05) and height < LIFT_OFF:
+                    p = p + surface.normal * (LIFT_OFF - height)
+                    v, a = v - surface.normal * (v @ surface.normal), np.zeros(3)
             task.set_target(p, v, a)
         for name in list(self.lift_normals):  # lifted off far enough: the link may turn freely again
             here = ctx.state.frame_pose(ctx.links[name].frame_id).translation

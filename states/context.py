@@ -153,6 +153,7 @@ class Context:
     live: bool = False  # the motion streams in: time cannot wait, an event the robot cannot make is skipped
     cancel_event: bool = False  # live: the next event's contact is over before the robot made it
     skip_reason: str | None = None
+    hovering: dict[str, str] = field(default_factory=dict)  # live: link → surface of a skipped contact
     lower_request: bool = False
     failure_reason: str | None = None
     executed: list[dict[str, object]] = field(default_factory=list)
