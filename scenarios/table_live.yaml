@@ -44,7 +44,7 @@ events: online
 gains:
   init: {stiffness: 5, weight: 100}
   track: {stiffness: 40, weight: 1000}
-  stabilize: {stiffness: 20, weight: 1000, normal_weight: 5000}
+  stabilize: {stiffness: 30, weight: 1000, normal_weight: 20000}  # live: no look-ahead, place the hand faster
   com: {stiffness: 10, weight: 10000}
   posture: {stiffness: 1, weight: 10}   # live: no clock pauses, stronger null-space regulation
 
