@@ -207,12 +207,15 @@ class TaskStack:
         for i, c in enumerate(contacts):  # non-sliding contacts (3), stabilised
             J = state.frame_jacobian(c.frame_id)
             Jc[6 * i:6 * i + 6] = J
-            bc[6 * i:6 * i + 6] = -state.frame_drift(c.frame_id) - self.contact_gain * state.frame_velocity(c.frame_id)
+            bc[6 * i:6 * i + 6] = state.frame_drift(c.frame_id)
             if dynamic:
                 W = self._wrench_maps[c.name] = c.wrench_matrix(state)
                 np.matmul(J.T, W, out=JtW[:, col:col + c.n_forces])
                 f_ub[col:col + c.n_forces] = c.force_upper_bound()
                 col += c.n_forces
+        if nc:  # bc = −J̇q̇ − γ J q̇ (the world-aligned frame velocity is J q̇)
+            bc *= -1.0
+            bc -= self.contact_gain * (Jc @ state.v)
         if self.collisions is not None and len(self.collisions):
             self.collisions.update(state)
             Jd, d_lower = self.collisions.rows(state, dt)

@@ -37,6 +37,17 @@ class CoMTask(Task):
     def compute_drift(self, state: RobotState) -> np.ndarray:
         return state.com_drift[self.rows]
 
+    def add_to_cost(self, state: RobotState, H: np.ndarray, g: np.ndarray) -> None:
+        """The base-class cost with the CoM terms fetched once (this task runs every control tick)."""
+        n = len(self.rows)
+        J = state.com_jacobian[:n]
+        r = (self.ref_acceleration + self.damping * (self.ref_velocity - state.com_velocity[:n])
+             + self.stiffness * (self.target - state.com[:n]) - state.com_drift[:n])
+        w = self.weight * self.dim_weights
+        WJ = w[:, None] * J
+        H += J.T @ WJ
+        g -= WJ.T @ r
+
 
 class PostureTask(Task):
     """Actuated-joint posture [rad] (the paper's low-weight q → q⁰ task, default half-sitting)."""

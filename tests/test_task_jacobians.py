@@ -96,3 +96,24 @@ def test_errors_point_toward_the_target(robot: RobotModel, rng: np.random.Genera
         after = RobotState(robot)
         after.update(pin.integrate(robot.model, state.q, 0.5 * step), state.v)
         assert np.linalg.norm(task.compute_error(after)) < 0.75 * np.linalg.norm(e0), task.name
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_cost_accumulation_equals_the_least_squares_form(robot: RobotModel, seed: int, random_state) -> None:
+    """Tasks that accumulate their cost directly (fast paths) add exactly AᵀA and −Aᵀr of their
+    ‖A q̈ − r‖² (A, r from the error/Jacobian/drift contract), with gains, weights and feed-forward."""
+    rng = np.random.default_rng(200 + seed)
+    state = random_state(robot, rng)
+    for task, _, _ in _tasks(robot):
+        task.weight = float(rng.uniform(0.5, 50.0))
+        task.dim_weights = rng.uniform(0.1, 2.0, task.dim)
+        task.set_gains(rng.uniform(1.0, 40.0, task.dim))
+        task.set_reference_derivatives(rng.standard_normal(task.dim), rng.standard_normal(task.dim))
+        if isinstance(task, CoMTask):
+            task.set_target(state.com + rng.normal(0.0, 0.05, 3))
+        H = np.zeros((robot.nv, robot.nv))
+        g = np.zeros(robot.nv)
+        task.add_to_cost(state, H, g)
+        A, r = Task.least_squares(task, state)
+        np.testing.assert_allclose(H, A.T @ A, atol=1e-9, rtol=1e-9, err_msg=task.name)
+        np.testing.assert_allclose(g, -(A.T @ r), atol=1e-9, rtol=1e-9, err_msg=task.name)
