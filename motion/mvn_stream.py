@@ -186,11 +186,6 @@ class MvnReceiver:
         with self._lock:
             return self._latest
 
-    def latest_counter(self) -> int:
-        """Sample counter of the newest sample (−1 before the first)."""
-        s = self.latest()
-        return s.counter if s is not None else -1
-
     def wait(self, timeout: float) -> Sample | None:
         """Block until a first sample arrives (or the timeout)."""
         deadline = time.perf_counter() + timeout
