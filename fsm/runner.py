@@ -26,15 +26,13 @@ from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
 from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.fsm.controller import Controller, build_controller, initial_configuration
+from mcret.fsm.live_session import LiveSession
 from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.metrics import compute_metrics, support_margins
 from mcret.fsm.runlog import RunLog, write_json
-from mcret.fsm.scenario import StreamMotion
-from mcret.motion.live import LiveReferences
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
-from mcret.states.context import ContactEvent
 from mcret.tasks.solver import QPError
 
 MAX_HELD_TICKS = 20  # consecutive ticks the last command may be reused when no QP converges
@@ -131,17 +129,10 @@ class Runner:
         self.failed_in_a_row = 0
         self.held_ticks = 0
         self.min_base_height = math.inf
-        refs = self.ctx.references
-        self.live = isinstance(refs, LiveReferences)
-        if self.live:
+        self.live = LiveSession.of(loaded, self.ctx, self.machine, options.progress)
+        self.ctx.live = self.live is not None
+        if self.live is not None:
             self.options.realtime = True  # a person moves in real time
-        self.online = self._online_detector()
-        self.dropped_events = 0  # live: contacts over before the robot even started to make them
-        self.ctx.live = self.live
-        self._online_counter = -1
-        self._queued_contact = {n: lk.contact for n, lk in self.ctx.links.items()}
-        self.latency: list[float] = []  # per tick [s]; NaN when the tick reused an older sample
-        self._last_arrival: float | None = None
         self.late_ticks = 0  # --realtime: ticks that ended more than one period behind the wall clock
         self.max_lag = 0.0
 
@@ -181,96 +172,8 @@ class Runner:
             "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
             "realtime": {"paced": True, "late_ticks": self.late_ticks, "max_lag_ms": self.max_lag * 1e3}
             if self.options.realtime else {"paced": False},
-            "stream": self._stream_summary() if self.live else None,
+            "stream": self.live.summary() if self.live is not None else None,
         }
-
-    def _online_detector(self) -> Any:
-        """``events: online``: the detector fed with the live stream's human contact points."""
-        s = self.loaded.scenario
-        if s.events != "online" or not isinstance(s.motion, StreamMotion):
-            return None
-        from mcret.fsm.loader import scene_of
-        from mcret.motion.events import DetectionParams
-        from mcret.motion.online_events import OnlineDetector
-
-        d = s.motion.detection
-        initial = {n: lk.contact for n, lk in self.ctx.links.items() if lk.contact is not None}
-        return OnlineDetector(scene_of(s.motion.recording).surfaces,
-                              DetectionParams(d.enter_distance, d.leave_distance, d.max_speed, d.min_dwell),
-                              s.motion.online_delay, initial)
-
-    def _detect_online(self) -> None:
-        """Feed the newest sample to the online detector; queue the changes it confirms as events η."""
-        refs = self.ctx.references
-        assert isinstance(refs, LiveReferences) and self.online is not None
-        sample = refs.receiver.latest()
-        if sample is None or sample.counter == self._online_counter:
-            return
-        self._online_counter = sample.counter
-        for e in self.online.update(sample.time_code / 1000.0, refs.human_points(sample)):
-            if e.link not in self.ctx.links:
-                continue
-            now = self._queued_contact.get(e.link)
-            if (e.type == "enter" and now is not None) or (e.type == "leave" and now != e.surface):
-                continue  # inconsistent with the contacts already queued
-            self._queued_contact[e.link] = e.surface if e.type == "enter" else None
-            if e.type == "leave" and self.ctx.hovering.pop(e.link, None) is not None:
-                continue  # the end of a contact the robot skipped: it just stops hovering
-            if e.type == "enter":
-                self.ctx.hovering.pop(e.link, None)
-            if e.type == "leave" and self._drop_unmade_contact(e.link):
-                continue
-            self.ctx.events.append(ContactEvent(e.link, e.surface, max(self.ctx.clock.t, 0.0), e.type))
-
-    def _drop_unmade_contact(self, link: str) -> bool:
-        """A leave for a contact the robot has not made yet: drop its enter (or cancel its Stabilize)."""
-        ctx = self.ctx
-        for k in range(len(ctx.events) - 1, ctx.next_event - 1, -1):
-            ev = ctx.events[k]
-            if ev.link == link and ev.type == "enter":
-                if k == ctx.next_event and self.machine.state == "Stabilize":
-                    ctx.cancel_event = True  # Stabilize outputs "cancelled" at its next tick
-                else:
-                    del ctx.events[k]
-                    self.dropped_events += 1
-                return True
-        return False
-
-    def _stream_time(self) -> float:
-        """Time code [s] of the newest streamed sample (NaN when not live)."""
-        refs = self.ctx.references
-        if not isinstance(refs, LiveReferences):
-            return math.nan
-        sample = refs.receiver.latest()
-        return sample.time_code / 1000.0 if sample is not None else math.nan
-
-    def _stream_summary(self) -> dict[str, Any]:
-        refs = self.ctx.references
-        assert isinstance(refs, LiveReferences)
-        lat = np.asarray(self.latency)
-        lat = lat[np.isfinite(lat)]
-        online = None
-        if self.online is not None:
-            online = [{"link": x.event.link, "surface": x.event.surface, "type": x.event.type,
-                       "estimated_t_s": x.event.t, "detected_at_s": x.detected_at} for x in self.online.finish()]
-        skipped = [e for e in self.ctx.executed if e.get("skipped")]
-        return {"receiver": refs.receiver.stats.as_dict(), "stalls": refs.stalls, "online_events": online,
-                "contacts_skipped": len(skipped), "contacts_dropped": self.dropped_events,
-                "latency_median_ms": float(np.median(lat) * 1e3) if lat.size else None,
-                "latency_p99_ms": float(np.percentile(lat, 99) * 1e3) if lat.size else None,
-                "control_period_ms": self.loaded.scenario.dt * 1e3}
-
-    def _announce(self) -> None:
-        """Tell the performer initialisation is done (banner, and espeak-ng when installed)."""
-        if not self.options.progress:
-            return
-        print("\n" + "=" * 60 + "\n  initialization done — you may start moving\n" + "=" * 60, file=sys.stderr)
-        import shutil
-        import subprocess
-
-        if shutil.which("espeak-ng"):
-            subprocess.Popen(["espeak-ng", "initialization done"], stdout=subprocess.DEVNULL,
-                             stderr=subprocess.DEVNULL)
 
     def _metrics(self, wall: float) -> dict[str, Any]:
         """Tracking, slip, CoM-margin, collision and timing metrics of the log (see :mod:`mcret.fsm.metrics`)."""
@@ -368,10 +271,8 @@ class Runner:
             try:
                 self.backend.close()
             finally:
-                if self.live:
-                    ctx_refs = self.ctx.references
-                    assert isinstance(ctx_refs, LiveReferences)
-                    ctx_refs.receiver.close()
+                if self.live is not None:
+                    self.live.close()
                 self.log.save(folder / "log.npz")
                 summary = self._summary(result, reason, wall)
                 write_json(folder / "summary.json", summary)  # first without the metrics: nothing is lost
@@ -382,7 +283,7 @@ class Runner:
         return RunResult(EXIT_OK if result == "success" else EXIT_RUN_FAILED, folder, summary)
 
     def _loop(self) -> tuple[str, str | None]:
-        if self.live:  # the receiver thread must not wait 5 ms for the interpreter lock behind the QP
+        if self.live is not None:  # the receiver thread must not wait 5 ms for the interpreter lock behind the QP
             sys.setswitchinterval(0.0005)
         ctx, machine, backend, robot = self.ctx, self.machine, self.backend, self.robot
         dt = self.loaded.scenario.dt
@@ -400,12 +301,12 @@ class Runner:
             q, v = (measured.q, measured.v) if closed and measured is not None else (self.q_cmd, self.v_cmd)
             ctx.state.update(q, v)
             t1 = time.perf_counter()
-            if self.online is not None and ctx.clock.running:
-                self._detect_online()
+            if self.live is not None:
+                self.live.before_tick()
             before = machine.state
             machine.tick()
-            if before == "Init" and machine.state == "Track" and self.live:
-                self._announce()
+            if before == "Init" and machine.state == "Track" and self.live is not None:
+                self.live.announce()
             if ctx.lower_request:  # Init asks to be put on the ground
                 ctx.lower_request = False
                 q_down = grounded_configuration(self.controller, ctx.state.q)
@@ -432,11 +333,8 @@ class Runner:
             else:
                 backend.write(Command(sol.qdd, sol.tau, q_next, v_next))
                 self.q_cmd, self.v_cmd = q_next, v_next
-            if self.live:  # arrival → the first command that uses the sample
-                arrival = getattr(ctx.references, "last_arrival", None)
-                fresh = arrival is not None and arrival != self._last_arrival
-                self.latency.append(time.time() - arrival if fresh and arrival is not None else math.nan)
-                self._last_arrival = arrival
+            if self.live is not None:
+                self.live.command_sent()
             t3 = time.perf_counter()
             if measured is not None:
                 problem = self._check(measured)
@@ -494,9 +392,7 @@ class Runner:
             relaxed=int(sol.relaxed), update_time=self.timing["update"][-1], backend_time=self.timing["backend"][-1],
             tick_time=self.timing["tick"][-1], on_lifter=int(ctx.on_lifter), self_distance=self.self_distance,
             tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
-            stream_latency=self.latency[-1] if self.live and self.latency else math.nan,
-            stream_stalled=int(getattr(ctx.references, "stalled", False)),
-            stream_time=self._stream_time(),
+            **(self.live.log_columns() if self.live is not None else {}),
         )
 
 
