@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 
+from mcret.fsm.metrics import timing_stats
 from mcret.robots import RobotModel, RobotState, load_robot
 from mcret.robots.state import integrate
 from mcret.tasks import (
@@ -52,9 +53,7 @@ class Timings:
         total = np.array(self.update) + np.array(self.build) + np.array(self.solve)
 
         def stats(a: np.ndarray) -> dict[str, float]:
-            return {"median_ms": round(float(np.median(a)) * 1e3, 4),
-                    "p99_ms": round(float(np.percentile(a, 99)) * 1e3, 4),
-                    "max_ms": round(float(a.max()) * 1e3, 4)}
+            return {k: round(v, 4) for k, v in timing_stats(a).items()}
 
         out: dict[str, object] = {"ticks": int(total.size), **stats(total)}
         out["parts"] = {k: stats(np.array(getattr(self, k))) for k in ("update", "build", "solve")}

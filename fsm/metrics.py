@@ -22,7 +22,8 @@ from mcret.robots.state import RobotState
 from mcret.tasks.support import signed_margin, support_polygon
 
 
-def _stats_ms(values: np.ndarray) -> dict[str, float]:
+def timing_stats(values: np.ndarray | list[float]) -> dict[str, float]:
+    """Median, p99 and max [ms] of durations [s] (empty for no values)."""
     a = np.asarray(values, dtype=float)
     if a.size == 0:
         return {}
@@ -112,7 +113,7 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
     timing: dict[str, dict[str, float]] = {}
     for key in ("update_time", "build_time", "solve_time", "backend_time", "tick_time"):
         if key in log:
-            timing[key.removesuffix("_time")] = _stats_ms(log[key])
+            timing[key.removesuffix("_time")] = timing_stats(log[key])
     out["timings"] = timing
     out["qp_relaxed_ticks"] = int(np.sum(log["relaxed"])) if "relaxed" in log else 0
     control = T * dt

@@ -29,7 +29,7 @@ from mcret.fsm.controller import Controller, build_controller, initial_configura
 from mcret.fsm.live_session import LiveSession
 from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
-from mcret.fsm.metrics import compute_metrics, support_margins
+from mcret.fsm.metrics import compute_metrics, support_margins, timing_stats
 from mcret.fsm.runlog import RunLog, write_json
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
@@ -140,14 +140,6 @@ class Runner:
     def _summary(self, result: str, reason: str | None, wall: float) -> dict[str, Any]:
         ctx = self.ctx
         sim_time = ctx.control_time
-        t = {k: np.asarray(v) for k, v in self.timing.items()}
-
-        def stats(a: np.ndarray) -> dict[str, float]:
-            if a.size == 0:
-                return {}
-            return {"median_ms": float(np.median(a) * 1e3), "p99_ms": float(np.percentile(a, 99) * 1e3),
-                    "max_ms": float(a.max() * 1e3)}
-
         expected = [{"link": e.link, "surface": e.surface, "t": e.t, "type": e.type} for e in ctx.events]
         return {
             "scenario": self.loaded.name, "file": str(self.loaded.path), "robot": self.robot.name,
@@ -168,7 +160,7 @@ class Runner:
             "qp_inexact_ticks": getattr(ctx.stack.solver, "inexact", 0),
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
-            "timings": {k: stats(v) for k, v in t.items()},
+            "timings": {k: timing_stats(v) for k, v in self.timing.items()},
             "backend_stats": self.backend.stats() if hasattr(self.backend, "stats") else {},
             "realtime": {"paced": True, "late_ticks": self.late_ticks, "max_lag_ms": self.max_lag * 1e3}
             if self.options.realtime else {"paced": False},
@@ -329,10 +321,9 @@ class Runner:
             t2 = time.perf_counter()
             if ctx.on_lifter:
                 backend.hold(q_next, v_next)
-                self.q_cmd, self.v_cmd = q_next, v_next
             else:
                 backend.write(Command(sol.qdd, sol.tau, q_next, v_next))
-                self.q_cmd, self.v_cmd = q_next, v_next
+            self.q_cmd, self.v_cmd = q_next, v_next
             if self.live is not None:
                 self.live.command_sent()
             t3 = time.perf_counter()

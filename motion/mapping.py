@@ -151,13 +151,11 @@ class HumanReferences:
             P, psi = motion.positions[:, k], yaw
         else:
             P, psi = np.broadcast_to(motion.positions[0, k], (motion.times.size, 3)), np.full(motion.times.size, yaw[0])
-        self.human: dict[str, np.ndarray] = {}
         self.tracks: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         c, s = np.cos(-psi), np.sin(-psi)
         for name, point in points.items():
             d = point_trajectory(motion, point) - P
             local = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
-            self.human[name] = d + P
             self.tracks[name] = smooth(np.asarray(robot_base, dtype=float) + self.scale * local, motion.rate,
                                        self.smoothing)
 
