@@ -53,6 +53,7 @@ class QPProblem:
     JtW: np.ndarray | None = None  # (nv, nf) J_Cᵀ Λ_C of eq. (2), dynamic mode only
     Z: np.ndarray | None = None  # null-space formulation: q̈ = qdd_offset + Z x[:Z.shape[1]]
     qdd_offset: np.ndarray | None = None
+    diagonal_from: int | None = None  # k with H[k:, k:] diagonal and H[k:, :k] = 0 (structure for solvers)
 
     def accelerations(self, x: np.ndarray) -> np.ndarray:
         """q̈ from a solution x of this problem."""

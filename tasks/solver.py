@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from mcret.errors import RunFailed
+from mcret.tasks.kkt import ActiveSet, KKTPoint, solve_on_active_set
 from mcret.tasks.problem import QPProblem
 
 _BIG = 1e20  # proxsuite's "no bound"
@@ -35,17 +36,25 @@ class ProxsuiteSolver:
 
     The solver object is rebuilt only when the problem's dimensions change (a contact added or removed).
 
+    With ``hot_start`` (default), each tick first tries the previous tick's active set: the
+    equality-constrained problem it defines is solved directly and accepted only if it passes the KKT
+    conditions (:mod:`mcret.tasks.kkt`), which makes it the QP's exact optimum; otherwise proxsuite
+    solves the tick, warm-started from the last optimum. ``shortcut_solves`` and ``proxsuite_solves``
+    count the two paths.
+
     Args:
         eps_abs: absolute primal/dual tolerance.
         max_iter: iteration cap.
         accept_dual: at the iteration cap, a primal-feasible point (residual ≤ 10·eps_abs, and at most
             1e-3 on the unscaled problem) whose dual residual is below this is accepted as an inexact
             optimum (counted in ``inexact``).
+        hot_start: try the previous tick's active set before proxsuite.
     """
 
     name = "proxsuite"
 
-    def __init__(self, eps_abs: float = 1e-7, max_iter: int = 200, accept_dual: float = 1e-3) -> None:
+    def __init__(self, eps_abs: float = 1e-7, max_iter: int = 200, accept_dual: float = 1e-3,
+                 hot_start: bool = True) -> None:
         import proxsuite
 
         self._proxsuite = proxsuite
@@ -54,16 +63,41 @@ class ProxsuiteSolver:
         self.accept_dual = accept_dual
         self._qp: Any = None
         self._shape: tuple[int, int, int] | None = None
+        self.hot_start = hot_start
         self.iterations = 0
         self.inexact = 0
+        self.shortcut_solves = 0
+        self.proxsuite_solves = 0
+        self._last: KKTPoint | None = None  # the last optimum (warm start and active-set guess)
+        self._active: ActiveSet | None = None
+        self._stale = False  # proxsuite's own result is older than the last optimum
 
     def reset(self) -> None:
         """Forget the warm start."""
         self._qp = None
         self._shape = None
+        self._last = None
+        self._active = None
+        self._stale = False
 
     def solve(self, problem: QPProblem) -> np.ndarray:
         """Solve ``problem``; raise :class:`QPError` unless the result is solved and finite."""
+        shape = problem.shape
+        if self._shape != shape:
+            self.reset()
+        if self.hot_start and self._active is not None:
+            point = solve_on_active_set(problem, self._active, self.eps_abs)
+            if point is not None:
+                self.shortcut_solves += 1
+                self.iterations = 0
+                self._last = point
+                self._stale = True
+                return point.x.copy()
+        x = self._proxsuite_solve(problem)
+        self.proxsuite_solves += 1
+        return x
+
+    def _proxsuite_solve(self, problem: QPProblem) -> np.ndarray:
         px = self._proxsuite.proxqp
         n, n_eq, n_in = problem.shape
         A = problem.A if n_eq else None
@@ -72,7 +106,7 @@ class ProxsuiteSolver:
         lo = _finite(problem.l) if n_in else None
         up = _finite(problem.u) if n_in else None
         lb, ub = _finite(problem.lb), _finite(problem.ub)
-        if self._shape != (n, n_eq, n_in) or self._qp is None:
+        if self._qp is None:
             qp = px.dense.QP(n, n_eq, n_in, True)
             qp.settings.eps_abs = self.eps_abs
             qp.settings.eps_rel = 0.0
@@ -88,10 +122,19 @@ class ProxsuiteSolver:
         else:
             qp = self._qp
             qp.update(problem.H, problem.g, A, b, C, lo, up, lb, ub, update_preconditioner=False)
+            if self._stale:  # the last optimum came from the shortcut: start proxsuite there
+                assert self._last is not None
+                # (in place: proxsuite 0.8's solve(x, y, z) overruns its buffers with box constraints)
+                qp.results.x[:] = self._last.x
+                qp.results.y[:] = self._last.y
+                qp.results.z[:] = self._last.z
             qp.solve()
+        self._stale = False
         info = qp.results.info
         self.iterations = int(info.iter)
         x = np.array(qp.results.x)
+        self._last = KKTPoint(x.copy(), np.array(qp.results.y), np.array(qp.results.z))
+        self._active = ActiveSet.from_multipliers(self._last.z, n_in)
         if (info.status == px.QPSolverOutput.PROXQP_MAX_ITER_REACHED and np.all(np.isfinite(x))
                 and info.pri_res <= 10 * self.eps_abs and info.dua_res <= self.accept_dual
                 and problem.violation(x) <= 1e-3):  # proxsuite's residuals are on its scaled problem

@@ -282,7 +282,8 @@ class TaskStack:
         C[n_tau:, :nv] = p.Jd
         lo[n_tau:] = p.d_lower
         up[n_tau:] = np.inf
-        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW if dynamic else None)
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW if dynamic else None,
+                         diagonal_from=None if full else f0)
 
     def _assemble_nullspace(self, p: _Ingredients) -> QPProblem:
         """The ``nullspace`` problem over x = (z, f), q̈ = q̈_p + Z z (see the module docstring)."""
@@ -320,7 +321,8 @@ class TaskStack:
         lb = np.full(n, -np.inf)
         ub = np.full(n, np.inf)
         lb[nz:], ub[nz:] = 0.0, p.f_ub
-        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW, Z=Z, qdd_offset=qp)
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW, Z=Z, qdd_offset=qp,
+                         diagonal_from=nz)
 
     # ------------------------------------------------------------------------------------- solving
     def solve(self, state: RobotState) -> Solution:
