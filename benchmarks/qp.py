@@ -33,6 +33,7 @@ from mcret.tasks import (
     PostureTask,
     TaskStack,
 )
+from mcret.tasks.solver import ProxsuiteSolver
 from mcret.tasks.support import polygon_centroid, support_polygon
 
 DT = 0.005
@@ -47,6 +48,8 @@ class Timings:
     update: list[float] = field(default_factory=list)
     build: list[float] = field(default_factory=list)
     solve: list[float] = field(default_factory=list)
+    shortcut_solves: int = 0  # timed ticks solved on the previous active set / by the solver
+    solver_solves: int = 0
 
     def summary(self) -> dict[str, object]:
         """Median / p99 / max in milliseconds of the whole tick and of each part."""
@@ -57,15 +60,24 @@ class Timings:
 
         out: dict[str, object] = {"ticks": int(total.size), **stats(total)}
         out["parts"] = {k: stats(np.array(getattr(self, k))) for k in ("update", "build", "solve")}
+        out["solves"] = {"active_set_shortcut": self.shortcut_solves, "solver": self.solver_solves}
         return out
 
 
 def _run(robot: RobotModel, stack: TaskStack, state: RobotState, ticks: int, warmup: int,
-         set_targets: Callable[[float], None]) -> Timings:
-    """Time ``ticks`` control ticks (after ``warmup``), integrating the QP's q̈; targets set per tick."""
+         set_targets: Callable[[float], None], hot_start: bool) -> Timings:
+    """Time ``ticks`` control ticks (after ``warmup``), integrating the QP's q̈; targets set per tick.
+
+    ``hot_start=False`` makes proxsuite solve every tick (no active-set shortcut).
+    """
+    if isinstance(stack.solver, ProxsuiteSolver):
+        stack.solver.hot_start = hot_start
     timings = Timings()
     q, v = state.q.copy(), state.v.copy()
+    solver = stack.solver
     for k in range(warmup + ticks):
+        if k == warmup:
+            shortcut0, solver0 = solver.shortcut_solves, solver.solver_solves
         set_targets(k * DT)
         t0 = time.perf_counter()
         state.update(q, v)
@@ -76,6 +88,8 @@ def _run(robot: RobotModel, stack: TaskStack, state: RobotState, ticks: int, war
             timings.build.append(sol.build_time)
             timings.solve.append(sol.solve_time)
         q, v = integrate(robot.model, q, v, sol.qdd, DT)
+    timings.shortcut_solves = solver.shortcut_solves - shortcut0
+    timings.solver_solves = solver.solver_solves - solver0
     return timings
 
 
@@ -103,7 +117,7 @@ def _link_tasks(robot: RobotModel, stack: TaskStack, state: RobotState, links: d
     return out
 
 
-def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
+def kinematic(robot: RobotModel, ticks: int, warmup: int, hot_start: bool = True) -> Timings:
     """QP (12) with hands + feet + posture and the self-collision damper."""
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
@@ -114,7 +128,7 @@ def kinematic(robot: RobotModel, ticks: int, warmup: int) -> Timings:
         stack.add_task(ContactNormalTask(f"{surface}_normal", robot.surface(surface).frame_id, [0, 0, 1],
                                          stiffness=5.0, weight=100.0))
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=5.0, weight=1.0))
-    return _run(robot, stack, state, ticks, warmup, _circles(hands))
+    return _run(robot, stack, state, ticks, warmup, _circles(hands), hot_start)
 
 
 Formulation = Literal["reduced", "full", "nullspace"]
@@ -135,12 +149,12 @@ def _dynamic_stack(robot: RobotModel, state: RobotState, contacts: list[str],
 
 
 def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int,
-                       formulation: Formulation = "reduced") -> Timings:
+                       formulation: Formulation = "reduced", hot_start: bool = True) -> Timings:
     """QP (13) on both feet, hands tracking circles."""
     state = RobotState(robot)
     stack = _dynamic_stack(robot, state, list(FEET.values()), formulation)
     hands = _link_tasks(robot, stack, state, HANDS, 40.0, 1000.0)
-    return _run(robot, stack, state, ticks, warmup, _circles(hands))
+    return _run(robot, stack, state, ticks, warmup, _circles(hands), hot_start)
 
 
 def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> RobotState:
@@ -164,7 +178,7 @@ def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> Robot
 
 
 def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int,
-                       formulation: Formulation = "reduced") -> Timings:
+                       formulation: Formulation = "reduced", hot_start: bool = True) -> Timings:
     """QP (13) on both feet and both hands on a table."""
     state = hands_on_table_state(robot)
     stack = _dynamic_stack(robot, state, [*FEET.values(), *HANDS.values()], formulation)
@@ -175,7 +189,7 @@ def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int,
     def sway(t: float) -> None:
         com.set_target(centre + 0.02 * np.array([np.sin(2 * np.pi * 0.5 * t), 0.0]))
 
-    return _run(robot, stack, state, ticks, warmup, sway)
+    return _run(robot, stack, state, ticks, warmup, sway, hot_start)
 
 
 PROBLEMS: dict[str, Callable[..., Timings]] = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
@@ -186,8 +200,9 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         only: list[str] | None = None) -> dict[str, object]:
     """Run the benchmark problems and return their timing summaries (milliseconds).
 
-    The dynamic problems run with the default ``reduced`` formulation; ``<name>/nullspace`` entries give
-    the same problems with the contact constraints eliminated.
+    Each problem runs as the controller runs by default (``reduced`` formulation, active-set shortcut);
+    ``<name>/proxsuite_only`` entries give the same problem with proxsuite solving every tick, and
+    ``<name>/nullspace`` entries the dynamic problems with the contact constraints eliminated.
     """
     robot = load_robot(robot_name)
     results: dict[str, object] = {
@@ -198,6 +213,7 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         if only and name not in only:
             continue
         results[name] = fn(robot, ticks, warmup).summary()
+        results[f"{name}/proxsuite_only"] = fn(robot, ticks, warmup, hot_start=False).summary()
         if name.startswith("dynamic"):
             results[f"{name}/nullspace"] = fn(robot, ticks, warmup, "nullspace").summary()
     return results

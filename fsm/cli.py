@@ -30,9 +30,11 @@ def _bench(args: argparse.Namespace) -> int:
             r = results.get(name)
             if isinstance(r, dict):
                 parts = r["parts"]
-                print(f"{name:30s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
+                solves = r["solves"]
+                print(f"{name:32s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
                       f"max {r['max_ms']:.3f} ms  (update {parts['update']['median_ms']:.3f}, "
-                      f"build {parts['build']['median_ms']:.3f}, solve {parts['solve']['median_ms']:.3f})")
+                      f"build {parts['build']['median_ms']:.3f}, solve {parts['solve']['median_ms']:.3f}; "
+                      f"{solves['active_set_shortcut']} shortcut / {solves['solver']} solver)")
     return EXIT_OK
 
 
@@ -64,6 +66,9 @@ def _run(args: argparse.Namespace) -> int:
               f"(largest lag {s['realtime']['max_lag_ms']:.1f} ms)")
     print(f"  QP fallbacks: relaxed {s['qp_relaxed_ticks']}, softened {s['qp_softened_ticks']}, "
           f"held {s['qp_held_ticks']}; unwanted contacts {s['unwanted_contact_count']}")
+    solves = s.get("qp_solves", {})
+    print(f"  QP solves: {solves.get('active_set_shortcut', 0)} on the previous tick's active set (KKT-verified), "
+          f"{solves.get('solver', 0)} by the solver")
     print(f"  run folder: {result.folder}")
     if args.report:
         from mcret.fsm.report import make_report

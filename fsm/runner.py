@@ -158,6 +158,8 @@ class Runner:
             "qp_softened_ticks": ctx.stack.softened_ticks,
             "qp_held_ticks": self.held_ticks,
             "qp_inexact_ticks": getattr(ctx.stack.solver, "inexact", 0),
+            "qp_solves": {"active_set_shortcut": ctx.stack.solver.shortcut_solves,
+                          "solver": ctx.stack.solver.solver_solves},
             "ticks": len(self.log), "control_time_s": sim_time, "tracking_time_s": ctx.clock.t,
             "wall_time_s": wall, "real_time_factor": sim_time / wall if wall > 0 else None,
             "timings": {k: timing_stats(v) for k, v in self.timing.items()},

@@ -94,7 +94,8 @@ class RobotState:
         return m[0:3], m[3:6], m[6:9], m[9:12]
 
     # ------------------------------------------------------------------------------------------ CoM
-    def _com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def com_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(CoM [m], its velocity [m/s], its drift [m/s²], its (3, nv) Jacobian), computed once per tick."""
         if self._com is None:
             # from the kinematics computeAllTerms left in data (data.a is the acceleration at q̈ = 0)
             pin.centerOfMass(self.model, self.data, pin.KinematicLevel.ACCELERATION, False)
@@ -105,22 +106,22 @@ class RobotState:
     @property
     def com(self) -> np.ndarray:
         """Centre of mass [m]."""
-        return self._com_terms()[0]
+        return self.com_terms()[0]
 
     @property
     def com_velocity(self) -> np.ndarray:
         """CoM velocity [m/s]."""
-        return self._com_terms()[1]
+        return self.com_terms()[1]
 
     @property
     def com_drift(self) -> np.ndarray:
         """CoM acceleration at q̈ = 0 [m/s²]."""
-        return self._com_terms()[2]
+        return self.com_terms()[2]
 
     @property
     def com_jacobian(self) -> np.ndarray:
         """(3, nv) CoM Jacobian."""
-        return self._com_terms()[3]
+        return self.com_terms()[3]
 
     # ------------------------------------------------------------------------------------- dynamics
     @property

@@ -90,7 +90,8 @@ class Task(ABC):
         """Accumulate the task's cost into the QP cost ``½ q̈ᵀ H q̈ + gᵀ q̈`` (in place).
 
         ‖A q̈ − r‖² = q̈ᵀ(AᵀA)q̈ − 2(Aᵀr)ᵀq̈ + const, i.e. H += AᵀA and g −= Aᵀr up to the factor 2 that
-        every task shares. Tasks with a sparse Jacobian override this to skip the dense product.
+        every task shares. Tasks with a sparse Jacobian override this to skip the dense product; the
+        stack stacks the (A, r) rows of every task that does not, and forms one product for all.
         """
         A, r = self.least_squares(state)
         H += A.T @ A

@@ -21,6 +21,7 @@ which bounds the whole face; hull ↔ hull pairs use coal's witness points only.
 
 from __future__ import annotations
 
+import operator
 from dataclasses import dataclass
 
 import coal
@@ -32,6 +33,8 @@ from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
 from mcret.spatial import cross, skew
+
+_min_distance = operator.attrgetter("min_distance")
 
 
 @dataclass(frozen=True)
@@ -129,7 +132,7 @@ class CollisionAvoidance:
         pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
         pin.computeDistances(self.geom, self.gdata)
         self._results = self.gdata.distanceResults  # one conversion of the result vector per tick
-        self._distances = np.array([res.min_distance for res in self._results])
+        self._distances = np.fromiter(map(_min_distance, self._results), float, len(self.pairs))
         self._readings = {}
 
     def reading(self, k: int) -> PairReading:

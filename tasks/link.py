@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -60,6 +61,17 @@ class PositionTask(Task):
         if self.relative_to is None:
             return vp
         return self.compute_jacobian(state) @ state.v
+
+    def least_squares(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The base-class rows; in world coordinates with the frame terms fetched once."""
+        if self.relative_to is not None:
+            return super().least_squares(state)
+        fid = self.frame_id
+        r = (self.ref_acceleration - state.frame_drift(fid)[:3]
+             + self.damping * (self.ref_velocity - state.frame_velocity(fid)[:3])
+             + self.stiffness * (self.target - state.frame_pose(fid).translation))
+        s = np.sqrt(self.weight * self.dim_weights)
+        return s[:, None] * state.frame_jacobian(fid)[:3], s * r
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         ap = state.frame_drift(self.frame_id)[:3]
@@ -137,8 +149,24 @@ class ContactNormalTask(Task):
         n = state.frame_pose(self.frame_id).rotation[:, 2]
         return (cross(n, self.m) @ state.frame_jacobian(self.frame_id)[3:])[None, :]
 
+    def compute_velocity(self, state: RobotState) -> np.ndarray:
+        n = state.frame_pose(self.frame_id).rotation[:, 2]
+        return np.array([cross(n, self.m) @ state.frame_velocity(self.frame_id)[3:]])  # φ̇ = (n × m)·ω
+
     def compute_drift(self, state: RobotState) -> np.ndarray:
         n = state.frame_pose(self.frame_id).rotation[:, 2]
         w = state.frame_velocity(self.frame_id)[3:]
         alpha = state.frame_drift(self.frame_id)[3:]
         return np.array([cross(n, self.m) @ alpha + cross(w, cross(w, n)) @ self.m])
+
+    def least_squares(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The base-class row with n × m and the frame terms computed once."""
+        fid = self.frame_id
+        n = state.frame_pose(fid).rotation[:, 2]
+        c = cross(n, self.m)
+        w = state.frame_velocity(fid)[3:]
+        drift = c @ state.frame_drift(fid)[3:] + cross(w, cross(w, n)) @ self.m
+        r = (self.ref_acceleration[0] - drift + self.damping[0] * (self.ref_velocity[0] - c @ w)
+             + self.stiffness[0] * (self.target[0] - n @ self.m))
+        s = math.sqrt(self.weight * self.dim_weights[0])
+        return (s * (c @ state.frame_jacobian(fid)[3:]))[None, :], np.array([s * r])

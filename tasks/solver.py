@@ -39,8 +39,8 @@ class ProxsuiteSolver:
     With ``hot_start`` (default), each tick first tries the previous tick's active set: the
     equality-constrained problem it defines is solved directly and accepted only if it passes the KKT
     conditions (:mod:`mcret.tasks.kkt`), which makes it the QP's exact optimum; otherwise proxsuite
-    solves the tick, warm-started from the last optimum. ``shortcut_solves`` and ``proxsuite_solves``
-    count the two paths.
+    solves the tick, warm-started from the last optimum. ``shortcut_solves`` and ``solver_solves``
+    (proxsuite) count the two paths.
 
     Args:
         eps_abs: absolute primal/dual tolerance.
@@ -67,7 +67,7 @@ class ProxsuiteSolver:
         self.iterations = 0
         self.inexact = 0
         self.shortcut_solves = 0
-        self.proxsuite_solves = 0
+        self.solver_solves = 0
         self._last: KKTPoint | None = None  # the last optimum (warm start and active-set guess)
         self._active: ActiveSet | None = None
         self._stale = False  # proxsuite's own result is older than the last optimum
@@ -94,7 +94,7 @@ class ProxsuiteSolver:
                 self._stale = True
                 return point.x.copy()
         x = self._proxsuite_solve(problem)
-        self.proxsuite_solves += 1
+        self.solver_solves += 1
         return x
 
     def _proxsuite_solve(self, problem: QPProblem) -> np.ndarray:
@@ -162,6 +162,8 @@ class QpsolversSolver:
         self._qpsolvers = qpsolvers
         self.name = name
         self.iterations = 0
+        self.shortcut_solves = 0  # (no active-set shortcut here; kept for the same run summary)
+        self.solver_solves = 0
 
     def reset(self) -> None:
         """No state to forget."""
@@ -181,6 +183,7 @@ class QpsolversSolver:
                         np.where(np.isfinite(problem.lb), problem.lb, -_BIG),
                         np.where(np.isfinite(problem.ub), problem.ub, _BIG))
         sol = qs.solve_problem(qp, solver=self.name)
+        self.solver_solves += 1
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
             raise QPError(f"{self.name}: no solution found", problem, "not found")
         return np.asarray(sol.x)

@@ -170,8 +170,23 @@ class TaskStack:
 
     # ------------------------------------------------------------------------------------ building
     def _task_cost(self, state: RobotState, nv: int) -> tuple[np.ndarray, np.ndarray]:
-        H, g = np.zeros((nv, nv)), np.zeros(nv)
+        """H = Σ AᵀA, g = −Σ Aᵀr: one product over the stacked rows of the tasks that use the base-class
+        cost, then the tasks with their own accumulation (sparse Jacobians) add in place."""
+        rows, rhs, own = [], [], []
         for task in self.tasks.values():
+            if type(task).add_to_cost is Task.add_to_cost:
+                A, r = task.least_squares(state)
+                rows.append(A)
+                rhs.append(r)
+            else:
+                own.append(task)
+        if rows:
+            A = np.concatenate(rows)
+            H = A.T @ A
+            g = -(A.T @ np.concatenate(rhs))
+        else:
+            H, g = np.zeros((nv, nv)), np.zeros(nv)
+        for task in own:
             task.add_to_cost(state, H, g)
         return H, g
 
@@ -189,12 +204,13 @@ class TaskStack:
         contacts = list(self.contacts.values())
         self._wrench_maps = {}
         Hqq, gq = self._task_cost(state, nv)
-        diagonal = np.einsum("ii->i", Hqq)  # a writable view
-        diagonal += self.qdd_regularization
-        lb = np.full(nv, -np.inf)
-        ub = np.full(nv, np.inf)
+        Hqq.flat[::nv + 1] += self.qdd_regularization
+        lb = np.empty(nv)
+        ub = np.empty(nv)
         if self.fixed_base:
             lb[:6] = ub[:6] = -state.v[:6] / dt
+        else:
+            lb[:6], ub[:6] = -np.inf, np.inf
         lb[6:], ub[6:] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
                                                    robot.v_max[6:], dt)
         nc = len(contacts)
@@ -245,16 +261,19 @@ class TaskStack:
         n_tau = na if dynamic and not full else 0
         n_coll = p.Jd.shape[0]
 
-        H = np.zeros((n, n))
-        H[:nv, :nv] = p.Hqq
-        diag = np.einsum("ii->i", H)  # a writable view of the diagonal
-        diag[f0:] += self.force_regularization
-        g = np.zeros(n)
-        g[:nv] = p.gq
-        lb = np.full(n, -np.inf)
-        ub = np.full(n, np.inf)
-        lb[:nv], ub[:nv] = p.lb, p.ub
-        lb[f0:], ub[f0:] = 0.0, p.f_ub
+        if n == nv:  # kinematic mode: the q̈ block is the whole problem
+            H, g, lb, ub = p.Hqq, p.gq, p.lb, p.ub
+        else:
+            H = np.zeros((n, n))
+            H[:nv, :nv] = p.Hqq
+            H.flat[f0 * (n + 1)::n + 1] = self.force_regularization  # diagonal of the force block
+            g = np.zeros(n)
+            g[:nv] = p.gq
+            lb = np.empty(n)
+            ub = np.empty(n)
+            lb[:nv], ub[:nv] = p.lb, p.ub
+            lb[nv:f0], ub[nv:f0] = -np.inf, np.inf
+            lb[f0:], ub[f0:] = 0.0, p.f_ub
 
         A = np.zeros((n_dyn + p.Jc.shape[0], n))
         b = np.empty(A.shape[0])

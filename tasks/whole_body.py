@@ -37,16 +37,14 @@ class CoMTask(Task):
     def compute_drift(self, state: RobotState) -> np.ndarray:
         return state.com_drift[self.rows]
 
-    def add_to_cost(self, state: RobotState, H: np.ndarray, g: np.ndarray) -> None:
-        """The base-class cost with the CoM terms fetched once (this task runs every control tick)."""
+    def least_squares(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """The base-class rows with the CoM terms fetched once (this task runs every control tick)."""
         n = len(self.rows)
-        J = state.com_jacobian[:n]
-        r = (self.ref_acceleration + self.damping * (self.ref_velocity - state.com_velocity[:n])
-             + self.stiffness * (self.target - state.com[:n]) - state.com_drift[:n])
-        w = self.weight * self.dim_weights
-        WJ = w[:, None] * J
-        H += J.T @ WJ
-        g -= WJ.T @ r
+        com, velocity, drift, J = state.com_terms()
+        r = (self.ref_acceleration - drift[:n] + self.damping * (self.ref_velocity - velocity[:n])
+             + self.stiffness * (self.target - com[:n]))
+        s = np.sqrt(self.weight * self.dim_weights)
+        return s[:, None] * J[:n], s * r
 
 
 class PostureTask(Task):

@@ -159,5 +159,5 @@ def test_hot_started_stack_matches_proxsuite_through_active_set_changes(robot: R
     finally:
         robot.tau_max[:] = saved
     assert isinstance(hot.solver, ProxsuiteSolver)
-    assert hot.solver.shortcut_solves > 10 and hot.solver.proxsuite_solves > 3
-    assert hot.solver.shortcut_solves + hot.solver.proxsuite_solves == 40
+    assert hot.solver.shortcut_solves > 10 and hot.solver.solver_solves > 3
+    assert hot.solver.shortcut_solves + hot.solver.solver_solves == 40
