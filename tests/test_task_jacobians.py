@@ -117,3 +117,24 @@ def test_cost_accumulation_equals_the_least_squares_form(robot: RobotModel, seed
         A, r = Task.least_squares(task, state)
         np.testing.assert_allclose(H, A.T @ A, atol=1e-9, rtol=1e-9, err_msg=task.name)
         np.testing.assert_allclose(g, -(A.T @ r), atol=1e-9, rtol=1e-9, err_msg=task.name)
+
+
+def test_stack_cost_is_the_sum_of_the_task_costs(robot: RobotModel, random_state) -> None:
+    """The stack's one product over stacked rows gives Σ AᵀA and −Σ Aᵀr of its tasks (plus its q̈
+    regularisation), in kinematic mode where H is the task cost alone."""
+    from mcret.tasks import TaskStack
+
+    rng = np.random.default_rng(31)
+    state = random_state(robot, rng)
+    stack = TaskStack(robot, mode="kinematic", qdd_regularization=0.0)
+    H_ref, g_ref = np.zeros((robot.nv, robot.nv)), np.zeros(robot.nv)
+    for task, _, _ in _tasks(robot):
+        task.weight = float(rng.uniform(0.5, 50.0))
+        task.set_gains(rng.uniform(1.0, 40.0, task.dim))
+        stack.add_task(task)
+        A, r = Task.least_squares(task, state)
+        H_ref += A.T @ A
+        g_ref -= A.T @ r
+    problem = stack.build(state)
+    np.testing.assert_allclose(problem.H, H_ref, atol=1e-8, rtol=1e-10)
+    np.testing.assert_allclose(problem.g, g_ref, atol=1e-8, rtol=1e-10)
