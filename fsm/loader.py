@@ -308,6 +308,17 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
                 if name not in robot.collision_bodies:
                     add(("self_collisions", i, field), f"unknown robot collision body {name!r}", near=[name],
                         among=robot.collision_bodies)
+    seen: dict[frozenset[str], str] = {}
+    if s.self_collisions == "robot":
+        seen = {frozenset((p.body1, p.body2)): "the robot module's self-collision list"
+                for p in robot.self_collisions}
+    listed = [("self_collisions", i, p) for i, p in enumerate(s.self_collisions)] if isinstance(
+        s.self_collisions, list) else []
+    for section, i, pair in [*listed, *(("collisions", i, p) for i, p in enumerate(s.collisions))]:
+        key = frozenset((pair.body1, pair.body2))
+        if key in seen:
+            add((section, i), f"the pair {pair.body1} ↔ {pair.body2} is already in {seen[key]}")
+        seen.setdefault(key, f"{section}[{i}]")
     # backend timing
     backend = s.backend
     if backend.type == "pybullet":

@@ -32,7 +32,7 @@ from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
-from mcret.spatial import cross, skew
+from mcret.spatial import cross
 
 _min_distance = operator.attrgetter("min_distance")
 
@@ -88,7 +88,12 @@ class CollisionAvoidance:
         names = [g.name for g in self.geom.geometryObjects]
         self.pairs = list(pairs)
         self._joints: list[tuple[int, int]] = []
+        seen: set[frozenset[str]] = set()
         for spec in self.pairs:
+            key = frozenset((spec.body1, spec.body2))
+            if key in seen:
+                raise InputError(f"collision pair {spec.body1} ↔ {spec.body2} is listed twice")
+            seen.add(key)
             if spec.body1 not in names[:n_robot]:
                 raise UnknownNameError("robot collision body", spec.body1, names[:n_robot])
             if spec.body2 not in names:
@@ -163,19 +168,22 @@ class CollisionAvoidance:
                 hits += 1
         return hits
 
-    def _point(self, state: RobotState, jid: int, p: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J (3, nv), velocity, drift) of a world point fixed on joint ``jid``'s body."""
+    def _projected(self, state: RobotState, jid: int, p: np.ndarray,
+                   n: np.ndarray) -> tuple[np.ndarray | None, float, float]:
+        """(nᵀJ (nv,), nᵀ velocity, nᵀ drift) of a world point p fixed on joint ``jid``'s body.
+
+        With r = p − o (o the joint origin): ṗ = v_o + ω × r, so nᵀJ = nᵀJ_v − (n × r)ᵀJ_ω, and the drift is
+        a_o + α × r + ω × (ω × r). The fixed world (jid 0) gives (None, 0, 0).
+        """
         if jid == 0:
-            zero = np.zeros(3)
-            return np.zeros((3, state.model.nv)), zero, zero
-        Jj = state.joint_jacobian(jid)
-        o = state.data.oMi[jid].translation
-        r = p - o
-        J = Jj[:3] - skew(r) @ Jj[3:]
+            return None, 0.0, 0.0
+        r = p - state.data.oMi[jid].translation
+        nr = cross(n, r)
         v_o, w, a_o, alpha = state.joint_motion(jid)
-        vel = v_o + cross(w, r)
-        acc = a_o + cross(alpha, r) + cross(w, cross(w, r))
-        return J, vel, acc
+        row = np.concatenate([n, -nr]) @ state.joint_jacobian(jid)
+        velocity = float(n @ v_o - nr @ w)
+        drift = float(n @ a_o - nr @ alpha + n @ cross(w, cross(w, r)))
+        return row, velocity, drift
 
     def vertex_distances(self, state: RobotState, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(world vertices, box-frame vertices, signed distances [m]) of box pair k's hull vertices."""
@@ -235,11 +243,14 @@ class CollisionAvoidance:
             for r, cand in enumerate(candidates):
                 if cand is None or cand.distance >= self.d_i[k]:
                     continue
-                J1, v1, a1 = self._point(state, j1, cand.point1)
-                J2, v2, a2 = self._point(state, j2, cand.point2)
-                n = cand.normal
-                points.append((r, n @ (J2 - J1), float(n @ (v2 - v1)), float(n @ (a2 - a1)),
-                               (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])))
+                J1, v1, a1 = self._projected(state, j1, cand.point1, cand.normal)
+                J2, v2, a2 = self._projected(state, j2, cand.point2, cand.normal)
+                if J2 is None:
+                    assert J1 is not None  # a pair has at least one robot body
+                    J = -J1
+                else:
+                    J = J2 if J1 is None else J2 - J1
+                points.append((r, J, v2 - v1, a2 - a1, (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])))
             if not self._active[k]:  # just activated: automatic damping from the approach speed
                 self._active[k] = True
                 needed = [-d_dot / ratio for _, _, d_dot, _, ratio in points if ratio > 1e-6 and d_dot < 0]

@@ -5,7 +5,9 @@ from __future__ import annotations
 import coal
 import numpy as np
 import pinocchio as pin
+import pytest
 
+from mcret.errors import InputError
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import integrate
@@ -126,3 +128,10 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
                                            rtol=1e-3)
                 checked_vertices += 1
     assert checked_vertices >= 4
+
+
+def test_a_pair_listed_twice_is_refused(robot: RobotModel) -> None:
+    pair = CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S")
+    swapped = CollisionPairSpec(body1="L_KNEE_S", body2="R_KNEE_S", d_i=0.1)
+    with pytest.raises(InputError, match="L_KNEE_S ↔ R_KNEE_S is listed twice"):
+        CollisionAvoidance(robot, [pair, swapped])
