@@ -27,6 +27,14 @@ dropped (the backend clips torques to their limits).
 Such ticks are counted (``relaxed_ticks``, ``softened_ticks``) and flagged in the solution, so a run
 reports them.
 
+Solution-rate regularisation: the cost holds ρ‖x − x₋₁‖² (ρ = 1e-6 by default) over q̈ and f, x₋₁ being
+the previous tick's solution with the same variables and contacts. The internal contact forces are fixed
+only by the weak ‖f‖² regularisation (1e-5), so without this term the exact optimum may redistribute them
+from one tick to the next; a warm-started proxsuite carries the same pull toward x₋₁ in its proximal
+term, and the exact active-set shortcut (:mod:`mcret.tasks.kkt`) does not. Measured on the table
+scenario with the shortcut and without the term, 3 of 8 runs fell just after the first hand contact;
+with it, none of 18. Writing the term into the cost makes every solver path optimise the same problem.
+
 The non-sliding constraint (3) is used in the velocity-stabilised form
 ``J_C q̈ + J̇_C q̇ = −γ J_C q̇`` with γ = 1/Δt by default, which removes any measured contact velocity in one
 control period instead of letting it drift.
@@ -86,13 +94,16 @@ class TaskStack:
         contact_gain: γ of the stabilised contact constraint [1/s] (default 1/Δt).
         qdd_regularization: weight of ‖q̈‖² added to the cost.
         force_regularization: weight of ‖f‖² added to the cost [1/N²].
+        rate_regularization: weight ρ of ‖x − x₋₁‖² added to the cost, x₋₁ the previous tick's solution
+            (same variables and contact set; not in the null-space formulation). See the module docstring.
         slack_weight: weight of the collision-row slacks of a relaxed tick.
     """
 
     def __init__(self, robot: RobotModel, *, dt: float = 0.005, mode: Mode = "kinematic",
                  formulation: Literal["reduced", "full", "nullspace"] = "reduced", solver: str = "proxsuite",
                  contact_gain: float | None = None, qdd_regularization: float = 1e-6,
-                 force_regularization: float = 1e-5, slack_weight: float = 1e8) -> None:
+                 force_regularization: float = 1e-5, rate_regularization: float = 1e-6,
+                 slack_weight: float = 1e8) -> None:
         if dt <= 0:
             raise ValueError("dt must be > 0")
         self.robot = robot
@@ -116,6 +127,9 @@ class TaskStack:
         self.last_forces: dict[str, np.ndarray] = {}
         self._wrench_maps: dict[str, np.ndarray] = {}  # this tick's W of each contact (world axes)
         self.last_problem: QPProblem | None = None
+        self.rate_regularization = rate_regularization
+        self._last_x: np.ndarray | None = None  # the previous tick's solution and its layout (size, contacts)
+        self._last_layout: tuple[int, tuple[str, ...]] = (0, ())
 
     # ------------------------------------------------------------------------------ configuration
     def set_mode(self, mode: Mode) -> None:
@@ -123,6 +137,7 @@ class TaskStack:
         if mode != self.mode:
             self.mode = mode
             self.solver.reset()
+            self._last_x = None
 
     def set_fixed_base(self, fixed: bool) -> None:
         """Hold the floating base still (the robot hangs on its lifter): q̈_base = −q̇_base/Δt."""
@@ -301,6 +316,10 @@ class TaskStack:
         C[n_tau:, :nv] = p.Jd
         lo[n_tau:] = p.d_lower
         up[n_tau:] = np.inf
+        last = self._last_x
+        if self.rate_regularization and last is not None and self._last_layout == (n, tuple(layout.forces)):
+            H.flat[::n + 1] += self.rate_regularization  # H, g are this tick's own arrays
+            g -= self.rate_regularization * last
         return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW if dynamic else None,
                          diagonal_from=None if full else f0)
 
@@ -408,6 +427,9 @@ class TaskStack:
                     self.last_forces.pop(c.name, None)
                 else:
                     c.release_ticks_left -= 1
+        if problem.Z is None:  # the solution as returned (f ≥ 0), for the rate regularisation
+            self._last_x = x.copy()
+            self._last_layout = (x.size, tuple(layout.forces))
         x_full = np.concatenate([qdd, x[nacc:]]) if problem.Z is not None else x
         return Solution(qdd.copy(), tau, forces, wrenches, x_full, build_time=t1 - t0, solve_time=t2 - t1,
                         iterations=self.solver.iterations, relaxed=relaxed)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mcret.robots import RobotModel
+from mcret.robots import RobotModel, RobotState
 from mcret.tasks import CoMTask, Contact, PositionTask, PostureTask, TaskStack
 from mcret.tasks.kkt import ActiveSet, KKTPoint, solve_on_active_set
 from mcret.tasks.problem import QPProblem, VariableLayout
@@ -161,3 +161,22 @@ def test_hot_started_stack_matches_proxsuite_through_active_set_changes(robot: R
     assert isinstance(hot.solver, ProxsuiteSolver)
     assert hot.solver.shortcut_solves > 10 and hot.solver.solver_solves > 3
     assert hot.solver.shortcut_solves + hot.solver.solver_solves == 40
+
+
+def test_rate_regularization_enters_the_cost_only_with_the_same_contacts(robot: RobotModel) -> None:
+    """The second tick's cost adds ρ‖x − x₋₁‖²: H + ρI and g − ρx₋₁; a changed contact set drops it."""
+    stack = _four_contact_stack(robot, True)
+    stack.rate_regularization = rho = 1e-3
+    state = RobotState(robot)
+    first = stack.build(state)
+    sol = stack.solve(state)
+    second = stack.build(state)
+    n = first.H.shape[0]
+    np.testing.assert_allclose(second.H - first.H, rho * np.eye(n), atol=1e-12)
+    np.testing.assert_allclose(second.g - first.g, -rho * sol.x, atol=1e-12)
+    stack.remove_contact("LeftSole")
+    stack.add_contact(Contact("LeftSole", robot.surface("LeftSole")))  # same size, same names: kept
+    np.testing.assert_allclose(stack.build(state).H, second.H, atol=1e-12)
+    stack.remove_contact("LeftSole")
+    stack.add_contact(Contact("RightHand", robot.surface("RightHand")))  # same size, other contact
+    np.testing.assert_allclose(stack.build(state).H, first.H, atol=1e-12)
