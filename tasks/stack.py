@@ -27,13 +27,15 @@ dropped (the backend clips torques to their limits).
 Such ticks are counted (``relaxed_ticks``, ``softened_ticks``) and flagged in the solution, so a run
 reports them.
 
-Solution-rate regularisation: the cost holds ρ‖x − x₋₁‖² (ρ = 1e-6 by default) over q̈ and f, x₋₁ being
-the previous tick's solution with the same variables and contacts. The internal contact forces are fixed
-only by the weak ‖f‖² regularisation (1e-5), so without this term the exact optimum may redistribute them
-from one tick to the next; a warm-started proxsuite carries the same pull toward x₋₁ in its proximal
-term, and the exact active-set shortcut (:mod:`mcret.tasks.kkt`) does not. Measured on the table
-scenario with the shortcut and without the term, 3 of 8 runs fell just after the first hand contact;
-with it, none of 18. Writing the term into the cost makes every solver path optimise the same problem.
+Force-rate regularisation: in dynamic mode the cost holds ρ‖f − f₋₁‖² (ρ = 1e-6 by default), f₋₁ being
+the previous tick's force coefficients on the same contacts. The internal contact forces are fixed only
+by the weak ‖f‖² regularisation (1e-5), so without this term the exact optimum may redistribute them from
+one tick to the next; a warm-started proxsuite carries a similar pull toward its last iterate in its
+proximal term, and the exact active-set shortcut (:mod:`mcret.tasks.kkt`) does not. Measured on the table
+scenario with the shortcut and without the term, 3 of 8 runs fell just after the first hand contact. The
+same term on q̈ as well fixed those (18 of 18) but stalled the final approach of a hand in
+``table_low_left_first`` (6 of 6 runs, and with ρ = 1e-7), so it is kept on the forces only. Writing it
+into the cost makes every solver path optimise the same problem.
 
 The non-sliding constraint (3) is used in the velocity-stabilised form
 ``J_C q̈ + J̇_C q̇ = −γ J_C q̇`` with γ = 1/Δt by default, which removes any measured contact velocity in one
@@ -94,8 +96,8 @@ class TaskStack:
         contact_gain: γ of the stabilised contact constraint [1/s] (default 1/Δt).
         qdd_regularization: weight of ‖q̈‖² added to the cost.
         force_regularization: weight of ‖f‖² added to the cost [1/N²].
-        rate_regularization: weight ρ of ‖x − x₋₁‖² added to the cost, x₋₁ the previous tick's solution
-            (same variables and contact set; not in the null-space formulation). See the module docstring.
+        rate_regularization: weight ρ of ‖f − f₋₁‖² added to the cost [1/N²], f₋₁ the previous tick's
+            force coefficients (same contacts; not in the null-space formulation). See the module docstring.
         slack_weight: weight of the collision-row slacks of a relaxed tick.
     """
 
@@ -318,8 +320,9 @@ class TaskStack:
         up[n_tau:] = np.inf
         last = self._last_x
         if self.rate_regularization and last is not None and self._last_layout == (n, tuple(layout.forces)):
-            H.flat[::n + 1] += self.rate_regularization  # H, g are this tick's own arrays
-            g -= self.rate_regularization * last
+            # on the force coefficients (H, g are this tick's own arrays)
+            H.flat[f0 * (n + 1)::n + 1] += self.rate_regularization
+            g[f0:] -= self.rate_regularization * last[f0:]
         return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, p.JtW if dynamic else None,
                          diagonal_from=None if full else f0)
 

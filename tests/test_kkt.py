@@ -164,16 +164,20 @@ def test_hot_started_stack_matches_proxsuite_through_active_set_changes(robot: R
 
 
 def test_rate_regularization_enters_the_cost_only_with_the_same_contacts(robot: RobotModel) -> None:
-    """The second tick's cost adds ρ‖x − x₋₁‖²: H + ρI and g − ρx₋₁; a changed contact set drops it."""
+    """The second tick's cost adds ρ‖f − f₋₁‖²: ρ on the force diagonal, −ρf₋₁ in g; a changed contact
+    set drops it."""
     stack = _four_contact_stack(robot, True)
     stack.rate_regularization = rho = 1e-3
     state = RobotState(robot)
     first = stack.build(state)
     sol = stack.solve(state)
     second = stack.build(state)
-    n = first.H.shape[0]
-    np.testing.assert_allclose(second.H - first.H, rho * np.eye(n), atol=1e-12)
-    np.testing.assert_allclose(second.g - first.g, -rho * sol.x, atol=1e-12)
+    n, nv = first.H.shape[0], robot.nv
+    expected = np.zeros((n, n))
+    expected[np.arange(nv, n), np.arange(nv, n)] = rho
+    np.testing.assert_allclose(second.H - first.H, expected, atol=1e-12)
+    np.testing.assert_allclose(second.g - first.g, -rho * np.concatenate([np.zeros(nv), sol.x[nv:]]), atol=1e-12)
+    assert np.any(sol.x[nv:] > 1.0)
     stack.remove_contact("LeftSole")
     stack.add_contact(Contact("LeftSole", robot.surface("LeftSole")))  # same size, same names: kept
     np.testing.assert_allclose(stack.build(state).H, second.H, atol=1e-12)
