@@ -76,15 +76,23 @@ class Task(ABC):
 
     def desired_acceleration(self, state: RobotState) -> np.ndarray:
         """τ̈ᵈ of eq. (9)."""
-        return (self.ref_acceleration + self.damping * (self.ref_velocity - self.compute_velocity(state))
-                + self.stiffness * self.compute_error(state))
+        return self._desired(self.compute_error(state), self.compute_velocity(state))
+
+    def _desired(self, error: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """τ̈ᵈ = τ̈_ref + D (τ̇_ref − τ̇) + K e from the task's error and velocity."""
+        return self.ref_acceleration + self.damping * (self.ref_velocity - velocity) + self.stiffness * error
+
+    def weighted_rows(self, J: np.ndarray, error: np.ndarray, velocity: np.ndarray,
+                      drift: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(A, r) of the cost ‖A q̈ − r‖² from the task's Jacobian, error, velocity and drift: A = √(wω) J,
+        r = √(wω) (τ̈ᵈ − J̇q̇). Subclasses with cheaper ways to the four terms call this directly."""
+        s = np.sqrt(self.weight * self.dim_weights)
+        return s[:, None] * J, s * (self._desired(error, velocity) - drift)
 
     def least_squares(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         """(A, r) such that the task's cost is ‖A q̈ − r‖² (weights folded in)."""
-        J = self.compute_jacobian(state)
-        s = np.sqrt(self.weight * self.dim_weights)
-        r = self.desired_acceleration(state) - self.compute_drift(state)
-        return s[:, None] * J, s * r
+        return self.weighted_rows(self.compute_jacobian(state), self.compute_error(state),
+                                  self.compute_velocity(state), self.compute_drift(state))
 
     def add_to_cost(self, state: RobotState, H: np.ndarray, g: np.ndarray) -> None:
         """Accumulate the task's cost into the QP cost ``½ q̈ᵀ H q̈ + gᵀ q̈`` (in place).

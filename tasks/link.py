@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -67,11 +66,8 @@ class PositionTask(Task):
         if self.relative_to is not None:
             return super().least_squares(state)
         fid = self.frame_id
-        r = (self.ref_acceleration - state.frame_drift(fid)[:3]
-             + self.damping * (self.ref_velocity - state.frame_velocity(fid)[:3])
-             + self.stiffness * (self.target - state.frame_pose(fid).translation))
-        s = np.sqrt(self.weight * self.dim_weights)
-        return s[:, None] * state.frame_jacobian(fid)[:3], s * r
+        return self.weighted_rows(state.frame_jacobian(fid)[:3], self.target - state.frame_pose(fid).translation,
+                                  state.frame_velocity(fid)[:3], state.frame_drift(fid)[:3])
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         ap = state.frame_drift(self.frame_id)[:3]
@@ -166,7 +162,5 @@ class ContactNormalTask(Task):
         c = cross(n, self.m)
         w = state.frame_velocity(fid)[3:]
         drift = c @ state.frame_drift(fid)[3:] + cross(w, cross(w, n)) @ self.m
-        r = (self.ref_acceleration[0] - drift + self.damping[0] * (self.ref_velocity[0] - c @ w)
-             + self.stiffness[0] * (self.target[0] - n @ self.m))
-        s = math.sqrt(self.weight * self.dim_weights[0])
-        return (s * (c @ state.frame_jacobian(fid)[3:]))[None, :], np.array([s * r])
+        return self.weighted_rows((c @ state.frame_jacobian(fid)[3:])[None, :], self.target - n @ self.m,
+                                  np.array([c @ w]), np.array([drift]))

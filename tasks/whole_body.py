@@ -41,10 +41,7 @@ class CoMTask(Task):
         """The base-class rows with the CoM terms fetched once (this task runs every control tick)."""
         n = len(self.rows)
         com, velocity, drift, J = state.com_terms()
-        r = (self.ref_acceleration - drift[:n] + self.damping * (self.ref_velocity - velocity[:n])
-             + self.stiffness * (self.target - com[:n]))
-        s = np.sqrt(self.weight * self.dim_weights)
-        return s[:, None] * J[:n], s * r
+        return self.weighted_rows(J[:n], self.target - com[:n], velocity[:n], drift[:n])
 
 
 class PostureTask(Task):
