@@ -111,7 +111,8 @@ class RetargetingMachine:
     def tick(self) -> None:
         """Run the active state once; fire the output it returns; advance the tracking clock."""
         self.start()
-        if self.finished:
+        if self.finished:  # time still passes (a failed run is watched a little longer), no state runs
+            self.ctx.control_time += self.ctx.dt
             return
         output = self.current.run(self.ctx)
         if output is not None:

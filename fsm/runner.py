@@ -36,6 +36,8 @@ from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
 
 MAX_HELD_TICKS = 20  # consecutive ticks the last command may be reused when no QP converges
+POST_VERDICT_TIME = 0.5  # [s] of control time the simulator is still watched after a run's verdict ...
+POST_VERDICT_WALL = 0.3  # ... but never more than this much wall time [s]
 
 
 @dataclass
@@ -135,6 +137,8 @@ class Runner:
             self.options.realtime = True  # a person moves in real time
         self.late_ticks = 0  # --realtime: ticks that ended more than one period behind the wall clock
         self.max_lag = 0.0
+        self.conditions: dict[str, dict[str, Any]] = {}  # every failure condition seen, by kind
+        self.verdict_to_exit: float | None = None  # wall time from the verdict to the end of the loop [s]
 
     # -------------------------------------------------------------------------------- summary
     def _summary(self, result: str, reason: str | None, wall: float) -> dict[str, Any]:
@@ -149,7 +153,10 @@ class Runner:
             "all_events_executed": len(ctx.executed) == len(expected) and all(
                 x["link"] == e["link"] and x["type"] == e["type"]
                 for x, e in zip(ctx.executed, expected, strict=False)),
-            "fall": bool(reason is not None and reason.startswith("fall")),
+            "fall": any(c["condition"] == "fall" for c in self.conditions.values()) or bool(
+                reason is not None and reason.startswith("fall")),
+            "conditions": list(self.conditions.values()),
+            "verdict_to_exit_wall_s": self.verdict_to_exit,
             "unwanted_contacts": self.unwanted[:20], "unwanted_contact_count": len(self.unwanted),
             "min_self_collision_distance_m": None if math.isinf(self.min_self_distance) else self.min_self_distance,
             "min_base_height_m": None if math.isinf(self.min_base_height) else self.min_base_height,
@@ -179,17 +186,19 @@ class Runner:
         return compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall)
 
     # ----------------------------------------------------------------------------------- checks
-    def _check(self, measured: BackendState) -> str | None:
+    def _check(self, measured: BackendState) -> list[str]:
+        """Every failure condition that holds this tick (fall by height, fall by tilt, unwanted contacts)."""
         ctx = self.ctx
+        problems: list[str] = []
         base = pin.XYZQUATToSE3(measured.q[:7])
         tilt = math.degrees(math.acos(float(np.clip(base.rotation[2, 2], -1.0, 1.0))))
         self.max_tilt_deg = max(self.max_tilt_deg, tilt)
         if not ctx.on_lifter:
             self.min_base_height = min(self.min_base_height, float(base.translation[2]))
             if base.translation[2] < self.failure.base_height_min:
-                return f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m"
+                problems.append(f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m")
             if tilt > self.failure.tilt_max_deg:
-                return f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°"
+                problems.append(f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°")
         if ctx.collisions is not None and self.self_pairs:
             d = ctx.collisions.distances()
             self.self_distance = float(d[self.self_pairs].min())
@@ -200,8 +209,19 @@ class Runner:
                 self.unwanted.append({"time": round(ctx.control_time, 4), "link": c.link, "body": c.body,
                                       "force_N": c.normal_force})
                 if self.failure.unwanted_contact:
-                    return f"unwanted collision: {c.link} touches {c.body} at t = {ctx.control_time:.3f} s"
-        return None
+                    problems.append(f"unwanted collision: {c.link} touches {c.body} at t = {ctx.control_time:.3f} s")
+        return problems
+
+    def _record_conditions(self, problems: list[str]) -> None:
+        """Keep the first occurrence of every kind of failure condition (kind: the text before the colon,
+        with the link for unwanted collisions)."""
+        for message in problems:
+            kind = message.split(":")[0]
+            if kind == "unwanted collision":
+                kind += " " + message.split(":")[1].split(" touches ")[0].strip()
+            if kind not in self.conditions:
+                self.conditions[kind] = {"condition": message.split(":")[0], "message": message,
+                                         "control_time_s": round(self.ctx.control_time, 4)}
 
     def _allowed_links(self) -> dict[str, set[str]]:
         """Environment body → robot links allowed to touch it now (contacts, stabilising, just released)."""
@@ -282,7 +302,8 @@ class Runner:
         ctx, machine, backend, robot = self.ctx, self.machine, self.backend, self.robot
         dt = self.loaded.scenario.dt
         limit = self.options.duration or self.loaded.scenario.duration
-        hold_ticks = int(0.5 / dt)
+        verdict_wall: float | None = None  # wall clock when the run's verdict (Failed) was reached
+        verdict_time = 0.0  # control time of the verdict [s]
         last_print = 0.0
         state_index = {n: i for i, n in enumerate(STATES)}
         machine.start()
@@ -307,17 +328,22 @@ class Runner:
                 backend.lower(q_down)
                 self.q_cmd, self.v_cmd = q_down, np.zeros(robot.nv)
                 continue
-            try:
-                sol = ctx.stack.solve(ctx.state)
-                self.failed_in_a_row = 0
-            except QPError as exc:
-                # even the softened QP did not converge: keep the last command for a few ticks
-                self.failed_in_a_row += 1
-                self.held_ticks += 1
-                if self.last_solution is None or self.failed_in_a_row > MAX_HELD_TICKS:
-                    machine.abort(f"infeasible QP in {machine.state}: {exc}")
-                    return "failed", ctx.failure_reason
+            if verdict_wall is not None:  # after the verdict: no QP, the last command is replayed
                 sol = self.last_solution
+            else:
+                try:
+                    sol = ctx.stack.solve(ctx.state)
+                    self.failed_in_a_row = 0
+                except QPError as exc:
+                    # even the softened QP did not converge: keep the last command for a few ticks
+                    self.failed_in_a_row += 1
+                    self.held_ticks += 1
+                    if self.last_solution is None or self.failed_in_a_row > MAX_HELD_TICKS:
+                        machine.abort(f"infeasible QP in {machine.state}: {exc}")
+                        self._record_conditions([f"infeasible QP: {exc}"])
+                        self.verdict_to_exit = 0.0
+                        return "failed", ctx.failure_reason
+                    sol = self.last_solution
             self.last_solution = sol
             q_next, v_next = integrate(robot.model, ctx.state.q, ctx.state.v, sol.qdd, dt)
             t2 = time.perf_counter()
@@ -330,9 +356,10 @@ class Runner:
                 self.live.command_sent()
             t3 = time.perf_counter()
             if measured is not None:
-                problem = self._check(measured)
-                if problem is not None and machine.state != "Failed":
-                    machine.abort(problem)
+                problems = self._check(measured)
+                self._record_conditions(problems)
+                if problems and machine.state != "Failed":
+                    machine.abort(problems[0])
             self.timing["update"].append(t1 - t0)
             self.timing["build"].append(sol.build_time)
             self.timing["solve"].append(sol.solve_time)
@@ -342,8 +369,14 @@ class Runner:
             if machine.state == "Done":
                 return "success", None
             if machine.state == "Failed":
-                hold_ticks -= 1
-                if hold_ticks <= 0 or ctx.failure_reason is None:
+                # the verdict is reached: watch the simulator a little longer (so that a fall after an
+                # unwanted contact is reported too), replaying the last command, then stop
+                now = time.perf_counter()
+                if verdict_wall is None:
+                    verdict_wall, verdict_time = now, ctx.control_time
+                if (now - verdict_wall >= POST_VERDICT_WALL or ctx.control_time - verdict_time >= POST_VERDICT_TIME
+                        or measured is None or ctx.failure_reason is None):
+                    self.verdict_to_exit = time.perf_counter() - verdict_wall
                     return "failed", ctx.failure_reason
             if limit is not None and ctx.clock.running and ctx.clock.t >= limit:
                 return "success", f"duration limit of {limit} s reached"
