@@ -18,7 +18,6 @@ from mcret.states.context import (
     ContactEvent,
     Context,
     GainSet,
-    InitParams,
     LinkRuntime,
     PhaseGains,
     References,
@@ -109,7 +108,7 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                                             s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
                                             s.stabilize.handoff, s.stabilize.completion.touch,
                                             s.stabilize.completion.press),
-                  init=InitParams(s.init.tolerance, s.init.timeout, s.init.settle), mu=s.mu, dt=s.dt,
+                  init=s.init, mu=s.mu, dt=s.dt,
                   collisions=collisions, nominal_base=nominal,
                   release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))
     q0 = initial_configuration(robot, s)

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from transitions import Machine
 
+from mcret.motion.blend import BlendedReferences
 from mcret.states.balance import add_contact, release_contact
 from mcret.states.base import State
 from mcret.states.context import Context
@@ -142,8 +143,13 @@ class RetargetingMachine:
         self.ctx.next_event += 1
 
     def _start_clock(self) -> None:
-        self.ctx.clock.t = 0.0
-        self.ctx.clock.running = True
+        """Tracking time starts at 0; every tracked link's reference blends from where the link is."""
+        ctx = self.ctx
+        ctx.clock.t = 0.0
+        ctx.clock.running = True
+        start = {lk.track: ctx.state.frame_pose(lk.frame_id).translation.copy()
+                 for lk in ctx.links.values() if lk.track is not None}
+        ctx.references = BlendedReferences(ctx.references, start, ctx.init.blend)
 
     def _add_contact(self) -> None:
         ev = self.ctx.event

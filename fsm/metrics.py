@@ -6,6 +6,9 @@
   where it was when the contact began;
 - balance: the signed margin of the CoM ground projection inside the support polygon of the active
   contacts (> 0 inside), its minimum and the ticks outside;
+- initialisation: per tracked link, its residual when the robot was put down (position relative to the
+  base against its first reference relative to the nominal base) and, over the first second of tracking,
+  its largest distance from its (blended) reference;
 - collisions: the smallest self-collision distance;
 - solver: per-tick update/build/solve/backend/tick times (median, p99, max [ms]), QP fallbacks; the
   real-time factor.
@@ -62,6 +65,39 @@ def support_margins(robot: RobotModel, surfaces: list[str], q: np.ndarray, in_co
     return out
 
 
+def init_metrics(log: dict[str, np.ndarray], link_names: list[str], tracked: list[str], nominal_base: np.ndarray,
+                 window: float = 1.0) -> dict[str, dict[str, float]]:
+    """Init residuals and the start of tracking (see the module docstring).
+
+    Args:
+        log: the log arrays (``q``, ``t``, ``link_pos``, ``link_ref``, ``on_lifter``, ``tracking``).
+        link_names: links of interest in column order.
+        tracked: the links that follow a reference.
+        nominal_base: the base position [m] the first references are relative to.
+        window: tracking time [s] after the start of tracking over which the deviation is taken.
+    """
+    pos, ref = log["link_pos"], log["link_ref"]
+    lifter = np.flatnonzero(log["on_lifter"] == 1)
+    tracking = log["tracking"].astype(bool)
+    running = np.flatnonzero(log["t"] > 0)
+    residual: dict[str, float] = {}
+    deviation: dict[str, float] = {}
+    if lifter.size:
+        k = lifter[-1]
+        base = log["q"][k, :3]
+        for i, name in enumerate(link_names):
+            if name in tracked:
+                residual[name] = float(np.linalg.norm((pos[k, i] - base) - (ref[k, i] - nominal_base)))
+    if running.size:
+        first = running[0] - 1  # the tick the clock started on
+        window_mask = (np.arange(log["t"].size) >= first) & (log["t"] <= window + 1e-9)
+        for i, name in enumerate(link_names):
+            mask = window_mask & tracking[:, i]
+            if mask.any():
+                deviation[name] = float(np.linalg.norm(pos[mask, i] - ref[mask, i], axis=1).max())
+    return {"residual_m": residual, "start_deviation_max_m": deviation}
+
+
 def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float,
                     margins: np.ndarray | None = None, wall_time: float | None = None) -> dict[str, object]:
     """Metrics of a run log (see the module docstring).
@@ -102,6 +138,13 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
         if held.any():
             slip[name] = worst
     out["tracking"] = track
+    late: dict[str, dict[str, float]] = {}
+    for i, name in enumerate(link_names):
+        mask = tracking[:, i] & (log["t"] > 1.0) & on_ground
+        if mask.any():
+            err = np.linalg.norm(pos[mask, i] - ref[mask, i], axis=1)
+            late[name] = {"rms_m": float(np.sqrt(np.mean(err**2))), "max_m": float(err.max())}
+    out["tracking_after_first_second"] = late
     out["slip_m"] = slip
     if margins is not None:
         m = margins[on_ground & np.isfinite(margins)]
@@ -130,6 +173,12 @@ def metrics_table(metrics: dict[str, object], fmt: Callable[[float], str] = lamb
     assert isinstance(track, dict)
     for name, m in track.items():
         lines.append(f"  tracking {name:<14s} RMS {fmt(m['rms_m'])} mm, max {fmt(m['max_m'])} mm")
+    init = metrics.get("init", {})
+    assert isinstance(init, dict)
+    for name, value in init.get("residual_m", {}).items():
+        deviation = init.get("start_deviation_max_m", {}).get(name)
+        lines.append(f"  init     {name:<14s} residual {fmt(value)} mm"
+                     + (f", first second of tracking max {fmt(deviation)} mm" if deviation is not None else ""))
     slip = metrics.get("slip_m", {})
     assert isinstance(slip, dict)
     for name, value in slip.items():

@@ -29,7 +29,7 @@ from mcret.fsm.controller import Controller, build_controller, initial_configura
 from mcret.fsm.live_session import LiveSession
 from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
-from mcret.fsm.metrics import compute_metrics, support_margins, timing_stats
+from mcret.fsm.metrics import compute_metrics, init_metrics, support_margins, timing_stats
 from mcret.fsm.runlog import RunLog, write_json
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
@@ -183,7 +183,11 @@ class Runner:
         log = self.log.arrays()
         surfaces = [self.ctx.links[n].surface.name for n in self.log.link_names]
         margins = support_margins(self.robot, surfaces, log["q"], log["in_contact"], log["com"])
-        return compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall)
+        out = compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall)
+        out["init"] = init_metrics(log, self.log.link_names,
+                                   [n for n, lk in self.ctx.links.items() if lk.track is not None],
+                                   self.ctx.nominal_base.translation)
+        return out
 
     # ----------------------------------------------------------------------------------- checks
     def _check(self, measured: BackendState) -> list[str]:

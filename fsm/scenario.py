@@ -333,19 +333,34 @@ class ReleaseSpec(Strict):
 class InitSpec(Strict):
     """Kinematic initialisation on the lifter.
 
+    The links go as close to their first reference as the constraints allow. The robot is put down as soon
+    as every link is within ``tolerance``, or when the posture has stopped converging (over ``stall_window``
+    no link error improved by more than ``stall_progress`` and the joints are still): a reference the robot
+    cannot reach (hands against its thighs, beyond its reach) is reported as the link's residual, never a
+    failure. Init fails only when the robot cannot be put down standing.
+
     Attributes:
         start: ``zero`` (all joints 0) or ``half_sitting``.
         lift: height [m] of the soles above the floor while on the lifter.
-        tolerance: link position error [m] below which the robot is put down.
-        timeout: the run fails if initialisation takes longer [s].
-        settle: time [s] of dynamic standing after the robot is put down, before tracking starts.
+        tolerance: link position error [m] below which the robot is put down at once.
+        stall_window: time [s] over which convergence is judged.
+        stall_progress: the least improvement [m] of the largest link error over ``stall_window`` that
+            still counts as converging.
+        timeout: the robot is put down after this long on the lifter whatever the errors [s].
+        settle: time [s] of dynamic standing after the robot is put down, before tracking starts; the links
+            hold where Init brought them.
+        blend: time [s] over which each link's reference blends from where Init left the link into the
+            human reference (minimum jerk), so that no link jumps when tracking starts.
     """
 
     start: Literal["zero", "half_sitting"] = "zero"
     lift: float = Field(0.05, ge=0)
     tolerance: float = Field(0.01, gt=0)
+    stall_window: float = Field(0.5, gt=0)
+    stall_progress: float = Field(0.001, ge=0)
     timeout: float = Field(15.0, gt=0)
     settle: float = Field(1.0, ge=0)
+    blend: float = Field(1.0, ge=0)
 
 
 CollisionSpec: TypeAlias = CollisionPairSpec  # the robot module's pair model: body1, body2, d_i, d_s, xi

@@ -8,6 +8,7 @@ from typing import Protocol
 import numpy as np
 import pinocchio as pin
 
+from mcret.fsm.scenario import InitSpec
 from mcret.robots.model import RobotModel, Surface
 from mcret.robots.state import RobotState
 from mcret.scene import Scene, SceneSurface
@@ -95,15 +96,6 @@ class ReleaseParams:
 
 
 @dataclass
-class InitParams:
-    """Initialisation settings (see the scenario's ``init`` block)."""
-
-    tolerance: float
-    timeout: float
-    settle: float
-
-
-@dataclass
 class GainSet:
     """Stiffness [1/s²] and weight of one task family (damping 2√K unless given)."""
 
@@ -140,7 +132,7 @@ class Context:
     events: list[ContactEvent]
     gains: PhaseGains
     stabilize: StabilizeParams
-    init: InitParams
+    init: InitSpec
     mu: float
     dt: float
     collisions: CollisionAvoidance | None = None

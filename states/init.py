@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections import deque
+
 import numpy as np
 
 from mcret.robots.state import RobotState
@@ -17,8 +19,14 @@ class Init(State):
 
     Phases: ``lifter`` (kinematic QP 12 with every link of interest relative to the base, contact
     orientation tasks for E1, low-weight half-sitting posture; until every link error is below the
-    tolerance), ``down`` (the runner puts the robot on the ground and the controller switches to dynamic
-    mode with C ← E1), ``settle`` (standing for a short time before tracking starts).
+    tolerance, or the posture has stopped converging: a reference out of reach is reported, not a
+    failure), ``down`` (the runner puts the robot on the ground and the controller switches to dynamic
+    mode with C ← E1), ``settle`` (standing for a short time before tracking starts, the free links held
+    where the lifter phase left them).
+
+    Attributes:
+        residuals: each link's position error [m] when the robot was put down.
+        converged: why the lifter phase ended: ``tolerance``, ``stalled`` or ``timeout``.
     """
 
     name = "Init"
@@ -29,11 +37,16 @@ class Init(State):
         self.link_tasks: dict[str, PositionTask] = {}
         self.elapsed = 0.0
         self.settled = 0.0
+        self.residuals: dict[str, float] = {}
+        self.converged = ""
+        self._history: deque[float] = deque()
 
     def start(self, ctx: Context) -> None:
         """Set up QP (12) on the fixed base."""
         self.phase = "lifter"
         self.elapsed = self.settled = 0.0
+        self.residuals, self.converged = {}, ""
+        self._history = deque(maxlen=max(2, round(ctx.init.stall_window / ctx.dt) + 1))
         ctx.on_lifter = True
         ctx.stack.set_mode("kinematic")
         ctx.stack.set_fixed_base(True)
@@ -65,26 +78,42 @@ class Init(State):
         """Position error [m] of every link task."""
         return {n: float(np.linalg.norm(t.compute_error(ctx.state))) for n, t in self.link_tasks.items()}
 
+    def _lifter_done(self, ctx: Context) -> str:
+        """Why the lifter phase is over (``tolerance``, ``stalled``, ``timeout``), or "" while it goes on."""
+        worst = max(self.errors(ctx).values(), default=0.0)
+        self._history.append(worst)
+        still = float(np.max(np.abs(ctx.state.v))) < 0.05
+        if still and worst < ctx.init.tolerance:
+            return "tolerance"
+        full = len(self._history) == self._history.maxlen
+        if still and full and self._history[0] - min(self._history) < ctx.init.stall_progress:
+            return "stalled"
+        return "timeout" if self.elapsed > ctx.init.timeout else ""
+
     def run(self, ctx: Context) -> str | None:
         """Advance the initialisation; output ``initialized`` when standing and settled."""
         self.elapsed += ctx.dt
         if self.phase == "lifter":
-            if self.elapsed > ctx.init.timeout:
-                worst = max(self.errors(ctx).items(), key=lambda kv: kv[1])
-                ctx.failure_reason = (f"initialisation did not converge in {ctx.init.timeout} s "
-                                      f"({worst[0]} still {worst[1] * 1000:.1f} mm off)")
-                return "fail"
-            slow = float(np.max(np.abs(ctx.state.v))) < 0.05
-            if slow and max(self.errors(ctx).values()) < ctx.init.tolerance:
+            reason = self._lifter_done(ctx)
+            if reason:
+                self.converged = reason
+                self.residuals = self.errors(ctx)
                 self.phase = "down"
                 ctx.lower_request = True  # the runner puts the robot down before the next tick
             return None
         if self.phase == "down":
-            # the robot is on the ground: switch to the dynamic QP (13) with C ← E1
+            # the robot is on the ground: switch to the dynamic QP (13) with C ← E1, the free links held
             super().teardown(ctx)
             self.link_tasks = {}
             ctx.on_lifter = False
             enter_dynamic_mode(ctx)
+            g = ctx.gains.init
+            for name in ctx.E2:
+                link = ctx.links[name]
+                hold = PositionTask(f"{name}/settle", link.frame_id, stiffness=g.stiffness, damping=g.damping,
+                                    weight=g.weight)
+                hold.set_target(ctx.state.frame_pose(link.frame_id).translation.copy())
+                self.add_task(ctx, hold)
             self.phase = "settle"
             return None
         self.settled += ctx.dt
