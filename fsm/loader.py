@@ -12,7 +12,9 @@ import numpy as np
 from mcret import config
 from mcret.config import Document, Loc
 from mcret.errors import InputError, closest_names
+from mcret.fsm.chains import body_scale, keep_out_box, limb_chains
 from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
+from mcret.motion.conventions import find_role, limb_of
 from mcret.motion.events import DetectionParams, extract_events
 from mcret.motion.files import read_motion
 from mcret.motion.keyframes import KeyframeReferences, KeyframeTrack
@@ -22,6 +24,7 @@ from mcret.motion.mapping import (
     SegmentPoint,
     SmoothingSpec,
     auto_scale,
+    hip_heading,
     point_trajectory,
     resolve_point,
 )
@@ -124,11 +127,36 @@ def motion_references(loaded: LoadedScenario, robot: RobotModel
     if isinstance(motion, StreamMotion):
         return live_references(loaded, robot)
     assert loaded.motion is not None
+    human = loaded.motion
     base, sole = robot_base_and_sole(robot)
-    scale = motion.scale if motion.scale != "auto" else auto_scale(loaded.motion, motion.pelvis, base[2] - sole,
-                                                                   motion.floor)
-    return HumanReferences(loaded.motion, human_points(loaded), base, scale, motion.pelvis, motion.relative_to,
-                           SmoothingSpec(motion.filter.window, motion.filter.order))
+    pelvis = pelvis_of(motion, human)
+    points = human_points(loaded)
+    if motion.scale != "auto" or motion.scaling == "global":
+        scale = motion.scale if motion.scale != "auto" else auto_scale(human, pelvis, base[2] - sole, motion.floor)
+        return HumanReferences(human, points, base, scale, pelvis, motion.relative_to,
+                               SmoothingSpec(motion.filter.window, motion.filter.order))
+    height = float(human.positions[0, human.index(pelvis), 2]) - motion.floor
+    pelvis_scale = auto_scale(human, pelvis, base[2] - sole, motion.floor) if height > 0.3 else None
+    s_body = body_scale(human, robot, pelvis_scale)
+    targets = {name: robot.surface(robot.module.links_of_interest[loaded.scenario.links[name].robot_link or name]
+                                   .surface).frame_id for name in points}
+    chains = limb_chains(human, points, targets, robot, s_body)
+    hips = find_role(human.segments, "right_hip"), find_role(human.segments, "left_hip")
+    yaw = hip_heading(human, hips[0], hips[1]) if hips[0] and hips[1] else None
+    box = keep_out_box(robot)
+    arms = {name: side for name, p in points.items() if (limb := limb_of(p.segment)) and limb[0] == "arm"
+            for side in (limb[1],)}
+    return HumanReferences(human, points, base, s_body, pelvis, motion.relative_to,
+                           SmoothingSpec(motion.filter.window, motion.filter.order), chains=chains,
+                           heading_yaw=yaw, keep_out=(box, arms) if box is not None else None)
+
+
+def pelvis_of(spec: FileMotion, motion: Motion) -> str:
+    """The human root segment: the scenario's ``pelvis``, or the skeleton's by name (checked at load)."""
+    if spec.pelvis is not None:
+        return spec.pelvis
+    found = find_role(motion.segments, "pelvis")
+    return found if found is not None else motion.segments[0]
 
 
 def robot_base_and_sole(robot: RobotModel) -> tuple[np.ndarray, float]:
@@ -190,7 +218,7 @@ def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, sur
     add = problems.add
     if motion is None:
         return float("inf")
-    if spec.pelvis not in motion.segments:
+    if spec.pelvis is not None and spec.pelvis not in motion.segments:
         add(("motion", "pelvis"), f"the motion has no segment {spec.pelvis!r}", near=[spec.pelvis],
             among=motion.segments)
     for lname, link in s.links.items():

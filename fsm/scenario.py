@@ -171,12 +171,17 @@ class FileMotion(Strict):
 
     Attributes:
         file: the motion file, relative to the scenario file.
-        units: BVH length unit (default cm, as Xsens exports it); MVNX is always metres.
+        units: BVH length unit (default cm, as Xsens exports it), or metres per file unit (CMU's cgspeed
+            conversion: 0.056444); MVNX is always metres.
         up: BVH up axis (default y).
         skip_first: drop a BVH reference pose in frame 0.
-        scale: human → robot length scale, or ``auto`` (pelvis heights above the floor: robot base at
-            half-sitting over the human pelvis in the first frame).
-        pelvis: the human root segment the targets are relative to.
+        scale: human → robot length scale, or ``auto`` (see ``scaling``).
+        scaling: with ``scale: auto``: ``chains`` (an arm by the ratio of arm lengths, hanging from the
+            robot's shoulder; legs by leg lengths; the torso's motion by the ratio of pelvis heights; the
+            heading from the hip line; arm targets kept out of the robot's own body: docs/skeletons.md) or
+            ``global`` (one scale, the ratio of pelvis heights above the floor, for everything).
+        pelvis: the human root segment the targets are relative to (default: found by name, e.g. ``Pelvis``
+            in MVN, ``Hips`` in BVH).
         relative_to: ``initial_pelvis`` (the pelvis pose of the first frame) or ``pelvis`` (the current one).
         floor: height of the floor in the recording frame [m].
         filter: Savitzky–Golay smoothing / differentiation.
@@ -187,11 +192,12 @@ class FileMotion(Strict):
 
     type: Literal["file"]
     file: str
-    units: Literal["m", "cm", "mm", "in"] | None = None
+    units: Literal["m", "cm", "mm", "in"] | Annotated[float, Field(gt=0)] | None = None
     up: Literal["y", "z"] | None = None
     skip_first: bool = False
     scale: Literal["auto"] | Annotated[float, Field(gt=0)] = "auto"
-    pelvis: str = "Pelvis"
+    scaling: Literal["chains", "global"] = "chains"
+    pelvis: str | None = None
     relative_to: Literal["initial_pelvis", "pelvis"] = "initial_pelvis"
     floor: float = 0.0
     filter: FilterSpec = FilterSpec()

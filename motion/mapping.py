@@ -123,6 +123,66 @@ def smooth(values: np.ndarray, rate: float, spec: SmoothingSpec) -> tuple[np.nda
             savgol_filter(values, deriv=2, delta=dt, **kw))
 
 
+@dataclass(frozen=True)
+class Chain:
+    """How one link's human point c maps into the robot's world (per-chain scaling).
+
+    With d(X) the position of a human point X relative to the pelvis frame (initial or current, see
+    :class:`HumanReferences`), B the robot base at its nominal pose and A the segment the limb hangs from
+    (the shoulder for an arm, the pelvis otherwise), the link target is
+
+        x(t) = B + (A_robot − B) + s_A (d(A)(t) − d(A)(0)) + s (d(c)(t) − d(A)(t))
+
+    so the limb's own extent is scaled by its length ratio s and hangs from the robot's joint A_robot, while
+    A moves with the person's torso scaled by s_A. With A the pelvis and s_A = s this is the global mapping
+    x = B + s d(c).
+
+    Attributes:
+        anchor: the human segment the limb hangs from (None: the pelvis).
+        anchor_robot: the robot's world position of that joint at the nominal posture (None: B).
+        anchor_scale: s_A, for the anchor's own motion.
+        scale: s, for the limb from the anchor to the point.
+    """
+
+    anchor: str | None
+    anchor_robot: np.ndarray | None
+    anchor_scale: float
+    scale: float
+
+
+@dataclass(frozen=True)
+class KeepOut:
+    """A box [m] (robot world) that arm targets are pushed out of: the robot's pelvis, legs and lower torso,
+    inflated by the hand's half thickness. A target inside goes to the nearest of the box's front face
+    and its face on the arm's own side (a hanging arm maps to a hanging arm beside the thigh)."""
+
+    lower: np.ndarray
+    upper: np.ndarray
+
+    def push(self, points: np.ndarray, side: str) -> np.ndarray:
+        """(T, 3) points moved out of the box (right arm: to −y or +x; left arm: to +y or +x)."""
+        out = points.copy()
+        inside = np.all((points > self.lower) & (points < self.upper), axis=1)
+        if not inside.any():
+            return out
+        p = points[inside]
+        front = self.upper[0] - p[:, 0]
+        lateral = (p[:, 1] - self.lower[1]) if side == "right" else (self.upper[1] - p[:, 1])
+        q = p.copy()
+        go_front = front < lateral
+        q[go_front, 0] = self.upper[0]
+        q[~go_front, 1] = self.lower[1] if side == "right" else self.upper[1]
+        out[inside] = q
+        return out
+
+
+def hip_heading(motion: Motion, right_hip: str, left_hip: str) -> np.ndarray:
+    """(T,) yaw [rad] of the person's forward direction, up × (left hip − right hip): the same for every
+    skeleton, whatever its segment axes."""
+    lateral = motion.positions[:, motion.index(left_hip)] - motion.positions[:, motion.index(right_hip)]
+    return np.arctan2(lateral[:, 0], -lateral[:, 1])
+
+
 class HumanReferences:
     """Link references from a human motion (the controller's ``References``): sampled by linear
     interpolation of the smoothed, mapped trajectories and their derivatives.
@@ -131,33 +191,54 @@ class HumanReferences:
         motion: the recording.
         points: track name → the human contact point that drives it.
         robot_base: robot base position at its nominal pose (world) [m].
-        scale: s.
+        scale: s of the global mapping (links without a chain).
         pelvis: the human pelvis segment.
         relative_to: ``initial_pelvis`` or ``pelvis``.
         smoothing: the Savitzky–Golay settings.
+        chains: track name → its :class:`Chain` (default: the global mapping with ``scale``).
+        heading: (T,) person's yaw [rad] (default: the pelvis x axis, :func:`heading`).
+        keep_out: box the arm targets are pushed out of, with each arm track's side.
     """
 
     def __init__(self, motion: Motion, points: dict[str, SegmentPoint], robot_base: np.ndarray, scale: float,
                  pelvis: str = "Pelvis", relative_to: str = "initial_pelvis",
-                 smoothing: SmoothingSpec | None = None) -> None:
+                 smoothing: SmoothingSpec | None = None, chains: dict[str, Chain] | None = None,
+                 heading_yaw: np.ndarray | None = None,
+                 keep_out: tuple[KeepOut, dict[str, str]] | None = None) -> None:
         self.motion = motion
         self.scale = float(scale)
         self.smoothing = smoothing or SmoothingSpec()
         self.end = motion.duration
         self.times = motion.times
         k = motion.index(pelvis)
-        yaw = heading(motion, pelvis)
+        yaw = heading(motion, pelvis) if heading_yaw is None else np.asarray(heading_yaw, dtype=float)
+        T = motion.times.size
         if relative_to == "pelvis":
             P, psi = motion.positions[:, k], yaw
         else:
-            P, psi = np.broadcast_to(motion.positions[0, k], (motion.times.size, 3)), np.full(motion.times.size, yaw[0])
-        self.tracks: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+            P, psi = np.broadcast_to(motion.positions[0, k], (T, 3)), np.full(T, yaw[0])
         c, s = np.cos(-psi), np.sin(-psi)
+
+        def local(x: np.ndarray) -> np.ndarray:
+            d = x - P
+            return np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
+
+        base = np.asarray(robot_base, dtype=float)
+        self.tracks: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self.chains = dict(chains or {})
         for name, point in points.items():
-            d = point_trajectory(motion, point) - P
-            local = np.stack([c * d[:, 0] - s * d[:, 1], s * d[:, 0] + c * d[:, 1], d[:, 2]], axis=1)
-            self.tracks[name] = smooth(np.asarray(robot_base, dtype=float) + self.scale * local, motion.rate,
-                                       self.smoothing)
+            chain = self.chains.get(name, Chain(None, None, self.scale, self.scale))
+            dc = local(point_trajectory(motion, point))
+            if chain.anchor is None:
+                da = np.zeros_like(dc) if relative_to == "pelvis" else local(
+                    np.broadcast_to(motion.positions[:, k], (T, 3)))
+            else:
+                da = local(motion.positions[:, motion.index(chain.anchor)])
+            anchor = base if chain.anchor_robot is None else np.asarray(chain.anchor_robot, dtype=float)
+            mapped = anchor + chain.anchor_scale * (da - da[0]) + chain.scale * (dc - da)
+            if keep_out is not None and name in keep_out[1]:
+                mapped = keep_out[0].push(mapped, keep_out[1][name])
+            self.tracks[name] = smooth(mapped, motion.rate, self.smoothing)
 
     @property
     def names(self) -> list[str]:

@@ -71,6 +71,23 @@ links_of_interest:
   right_hand: {frame: R_WRIST_Y_S, surface: RightHand, contact_links: [R_ELBOW_Y_S, R_WRIST_R_S]}
   left_hand: {frame: L_WRIST_Y_S, surface: LeftHand, contact_links: [L_ELBOW_Y_S, L_WRIST_R_S]}
 
+# The robot joints that play the human skeleton's roles (motion/conventions.py): human arms are scaled by
+# the ratio of arm lengths (shoulder -> elbow -> wrist -> contact point) and hang from the robot's shoulder,
+# legs by the ratio of leg lengths (hip -> knee -> ankle). Joint frames of JVRC-1's URDF.
+skeleton:
+  right_shoulder: R_SHOULDER_P
+  right_elbow: R_ELBOW_P
+  right_wrist: R_WRIST_Y
+  left_shoulder: L_SHOULDER_P
+  left_elbow: L_ELBOW_P
+  left_wrist: L_WRIST_Y
+  right_hip: R_HIP_P
+  right_knee: R_KNEE
+  right_ankle: R_ANKLE_P
+  left_hip: L_HIP_P
+  left_knee: L_KNEE
+  left_ankle: L_ANKLE_P
+
 # Links whose collision meshes get a convex hull for distance queries.
 collision_bodies: [PELVIS_S, WAIST_R_S, NECK_P_S, R_SHOULDER_Y_S, L_SHOULDER_Y_S, R_ELBOW_P_S, L_ELBOW_P_S,
                    R_ELBOW_Y_S, L_ELBOW_Y_S, R_WRIST_Y_S, L_WRIST_Y_S, R_HIP_Y_S, L_HIP_Y_S, R_KNEE_S,

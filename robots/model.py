@@ -128,6 +128,12 @@ class RobotModel:
             self.frame_id(link.frame)
             if link.surface not in self.surfaces:
                 raise UnknownNameError(f"surface (links_of_interest.{lname})", link.surface, list(self.surfaces))
+        from mcret.motion.conventions import ROLES
+
+        for role, frame in module.skeleton.items():
+            if role not in ROLES or role == "pelvis":
+                raise UnknownNameError("skeleton role", role, [r for r in ROLES if r != "pelvis"])
+            self.frame_id(frame)
         self.collision_model = self._build_hulls(collision_full, module.collision_bodies)
         self.collision_body_names = [g.name for g in self.collision_model.geometryObjects]
         for pair in module.self_collisions:
@@ -215,6 +221,7 @@ class RobotModel:
         merged into its hull, so the damper keeps whole hands, fingers included, away from obstacles.
         """
         out = pin.GeometryModel()
+        self.hull_points: dict[str, np.ndarray] = {}  # body → its mesh vertices in its joint's frame [m]
         by_joint: dict[int, list[pin.GeometryObject]] = {}
         for geom in source.geometryObjects:
             by_joint.setdefault(geom.parentJoint, []).append(geom)
@@ -233,6 +240,7 @@ class RobotModel:
                 vertices = np.asarray(mesh.vertices(), dtype=float) * scale
                 points.append((geom.placement.rotation @ vertices.T).T + geom.placement.translation)
             cloud = np.vstack(points)
+            self.hull_points[body] = cloud
             bvh = coal.BVHModelOBBRSS()
             bvh.beginModel(0, len(cloud))
             bvh.addVertices(cloud)

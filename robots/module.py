@@ -153,6 +153,9 @@ class RobotModule(Strict):
     half_sitting: Posture
     surfaces: dict[str, SurfaceSpec]
     links_of_interest: dict[str, LinkOfInterest]
+    skeleton: dict[str, str] = Field(default_factory=dict, description=(
+        "human role (right_shoulder, right_elbow, right_wrist, right_hip, right_knee, right_ankle and the left "
+        "ones) → the robot frame at that joint: the chains the human limbs are scaled and anchored by"))
     collision_bodies: list[str] = Field(default_factory=list)
     self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
     torque_limits: TorqueLimits | None = None

@@ -20,6 +20,7 @@ motion:
   type: file
   file: motions/hands_free.mvnx
   scale: auto
+  scaling: global  # the demo recording was planned in the robot's world with one global scale
   filter: {window: 0.25, order: 3}
 
 gains:

@@ -27,7 +27,8 @@ links:
 motion:
   type: file
   file: motions/table.mvnx
-  scale: auto                       # robot/human pelvis height (leg length) ratio
+  scale: auto                       # robot/human pelvis height (leg length) ratio, for everything:
+  scaling: global                   # the demo recording was planned in the robot's world with this mapping
   filter: {window: 0.25, order: 3}  # Savitzky–Golay: smoothing and reference velocity/acceleration
   detection: {enter_distance: 0.02, leave_distance: 0.03, max_speed: 0.3, min_dwell: 0.2}
   recording:                        # the real table, in the recording frame (metres, Z up)
