@@ -350,7 +350,7 @@ class InitSpec(Strict):
         lift: height [m] of the soles above the floor while on the lifter.
         tolerance: link position error [m] below which the robot is put down at once.
         stall_window: time [s] over which convergence is judged.
-        stall_progress: the least improvement [m] of the largest link error over ``stall_window`` that
+        stall_progress: the least improvement [m] of any link error over ``stall_window`` that
             still counts as converging.
         timeout: the robot is put down after this long on the lifter whatever the errors [s].
         settle: time [s] of dynamic standing after the robot is put down, before tracking starts; the links

@@ -177,10 +177,10 @@ class KeepOut:
 
 
 def hip_heading(motion: Motion, right_hip: str, left_hip: str) -> np.ndarray:
-    """(T,) yaw [rad] of the person's forward direction, up × (left hip − right hip): the same for every
+    """(T,) yaw [rad] of the person's forward direction (left hip − right hip) × up: the same for every
     skeleton, whatever its segment axes."""
     lateral = motion.positions[:, motion.index(left_hip)] - motion.positions[:, motion.index(right_hip)]
-    return np.arctan2(lateral[:, 0], -lateral[:, 1])
+    return np.arctan2(-lateral[:, 0], lateral[:, 1])
 
 
 class HumanReferences:

@@ -39,7 +39,7 @@ class Init(State):
         self.settled = 0.0
         self.residuals: dict[str, float] = {}
         self.converged = ""
-        self._history: deque[float] = deque()
+        self._history: deque[np.ndarray] = deque()
 
     def start(self, ctx: Context) -> None:
         """Set up QP (12) on the fixed base."""
@@ -80,13 +80,13 @@ class Init(State):
 
     def _lifter_done(self, ctx: Context) -> str:
         """Why the lifter phase is over (``tolerance``, ``stalled``, ``timeout``), or "" while it goes on."""
-        worst = max(self.errors(ctx).values(), default=0.0)
-        self._history.append(worst)
+        errors = np.array(list(self.errors(ctx).values()))
+        self._history.append(errors)
         still = float(np.max(np.abs(ctx.state.v))) < 0.05
-        if still and worst < ctx.init.tolerance:
+        if still and (errors.size == 0 or errors.max() < ctx.init.tolerance):
             return "tolerance"
         full = len(self._history) == self._history.maxlen
-        if still and full and self._history[0] - min(self._history) < ctx.init.stall_progress:
+        if still and full and np.all(self._history[0] - np.min(self._history, axis=0) < ctx.init.stall_progress):
             return "stalled"
         return "timeout" if self.elapsed > ctx.init.timeout else ""
 
