@@ -86,7 +86,12 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
         pairs += list(robot.module.self_collisions)
     elif isinstance(s.self_collisions, list):
         pairs += s.self_collisions
-    pairs += s.collisions
+    if s.collisions == "auto":
+        damper = robot.module.environment_collisions.model_dump()
+        pairs += [CollisionPairSpec(body1=b, body2=box.name, **damper)
+                  for box in scene.boxes for b in robot.collision_body_names]
+    else:
+        pairs += s.collisions
     env_bodies = [box(b.name, tuple(b.size), tuple(b.pose.translation),
                       tuple(pin.rpy.matrixToRpy(b.pose.rotation))) for b in scene.boxes]
     collisions = CollisionAvoidance(robot, pairs, env_bodies) if pairs else None

@@ -321,7 +321,8 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
             "what) under motion.recording", key=True)
     # collisions
     bodies = set(robot.collision_bodies) | set(s.environment)
-    for i, pair in enumerate(s.collisions):
+    explicit = s.collisions if isinstance(s.collisions, list) else []
+    for i, pair in enumerate(explicit):
         for field in ("body1", "body2"):
             name = getattr(pair, field)
             valid = robot.collision_bodies if field == "body1" else sorted(bodies)
@@ -342,7 +343,7 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
                 for p in robot.self_collisions}
     listed = [("self_collisions", i, p) for i, p in enumerate(s.self_collisions)] if isinstance(
         s.self_collisions, list) else []
-    for section, i, pair in [*listed, *(("collisions", i, p) for i, p in enumerate(s.collisions))]:
+    for section, i, pair in [*listed, *(("collisions", i, p) for i, p in enumerate(explicit))]:
         key = frozenset((pair.body1, pair.body2))
         if key in seen:
             add((section, i), f"the pair {pair.body1} ↔ {pair.body2} is already in {seen[key]}")

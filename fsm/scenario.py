@@ -402,7 +402,7 @@ class Scenario(Strict):
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
         release: before a contact is removed, the CoM moves over the support that remains.
         init: kinematic initialisation on the lifter.
-        collisions: robot–environment (or extra robot–robot) pairs for the collision damper (8).
+        collisions: robot–environment (or extra robot–robot) pairs for the collision damper (8), or ``auto``.
         self_collisions: ``robot`` (the robot module's list), ``none``, or an explicit list.
         failure: when the run counts as failed (fall, unwanted contact).
         output: where run folders go.
@@ -428,7 +428,10 @@ class Scenario(Strict):
     stabilize: StabilizeSpec = StabilizeSpec()
     release: ReleaseSpec = ReleaseSpec()
     init: InitSpec = InitSpec()
-    collisions: list[CollisionSpec] = Field(default_factory=list)
+    collisions: list[CollisionSpec] | Literal["auto"] = Field(
+        "auto", description="robot–environment pairs of the collision damper (8); auto: every robot collision body "
+        "against every environment box, with the robot module's environment_collisions damper (pairs far outside "
+        "their influence distance cost almost nothing: a bounding-sphere test skips them)")
     self_collisions: Literal["robot", "none"] | list[CollisionSpec] = "robot"
     failure: FailureSpec = FailureSpec()
     output: OutputSpec = OutputSpec()

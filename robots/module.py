@@ -105,28 +105,36 @@ class LinkOfInterest(Strict):
     contact_links: list[str] = Field(default_factory=list)
 
 
-class CollisionPairSpec(Strict):
-    """A pair of bodies kept apart by the velocity damper (8).
+class DamperSpec(Strict):
+    """Distances and damping of the velocity damper (8).
 
     Attributes:
-        body1: robot link (its convex hull).
-        body2: robot link or environment body name.
         d_i: influence distance δi [m]: the constraint is active below it.
         d_s: security distance δs [m]: never closer than this.
         xi: damping ξ [m/s]: the allowed approach speed at d = d_i.
     """
 
-    body1: str
-    body2: str
     d_i: float = Field(0.05, gt=0)
     d_s: float = Field(0.01, ge=0)
     xi: float = Field(0.5, gt=0)
 
     @model_validator(mode="after")
-    def _ordered(self) -> CollisionPairSpec:
+    def _ordered(self) -> DamperSpec:
         if self.d_i <= self.d_s:
             raise ValueError(f"d_i ({self.d_i}) must be larger than d_s ({self.d_s})")
         return self
+
+
+class CollisionPairSpec(DamperSpec):
+    """A pair of bodies kept apart by the velocity damper (8).
+
+    Attributes:
+        body1: robot link (its convex hull).
+        body2: robot link or environment body name.
+    """
+
+    body1: str
+    body2: str
 
 
 class TorqueLimits(Strict):
@@ -158,5 +166,8 @@ class RobotModule(Strict):
         "ones) → the robot frame at that joint: the chains the human limbs are scaled and anchored by"))
     collision_bodies: list[str] = Field(default_factory=list)
     self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
+    environment_collisions: DamperSpec = Field(default_factory=DamperSpec, description=(
+        "the damper of every robot collision body against every environment box (a scenario's "
+        "`collisions: auto`, the default)"))
     torque_limits: TorqueLimits | None = None
     pybullet: PybulletFix = PybulletFix(missing_inertial_mass=1e-6)

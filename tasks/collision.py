@@ -35,6 +35,7 @@ from mcret.robots.state import RobotState
 from mcret.spatial import cross
 
 _min_distance = operator.attrgetter("min_distance")
+BROAD_PHASE_MARGIN = 0.05  # [m] a pair is evaluated exactly when its bound is within d_i + this
 
 
 @dataclass(frozen=True)
@@ -128,16 +129,90 @@ class CollisionAvoidance:
         self._distances = np.zeros(len(self.pairs))
         self._results: list = []
         self._readings: dict[int, PairReading] = {}
+        self._broad_phase_setup()
+
+    # ------------------------------------------------------------------------------ broad phase
+    def _broad_phase_setup(self) -> None:
+        """Bounding spheres of the robot hulls (centre in the joint frame, radius) and the boxes' frames, for a
+        cheap lower bound of every pair's distance."""
+        geoms = self.geom.geometryObjects
+        names = [g.name for g in geoms]
+        spheres: dict[str, tuple[int, np.ndarray, float]] = {}
+        for g in geoms:
+            if g.parentJoint != 0 and hasattr(g.geometry, "points"):
+                pts = np.array([g.geometry.point(i) for i in range(g.geometry.num_points)])
+                pts = (g.placement.rotation @ pts.T).T + g.placement.translation
+                centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+                spheres[g.name] = (g.parentJoint, centre, float(np.linalg.norm(pts - centre, axis=1).max()))
+        P = len(self.pairs)
+        self._bp_joint1 = np.zeros(P, dtype=int)
+        self._bp_c1 = np.zeros((P, 3))
+        self._bp_r = np.zeros(P)  # radius of body1's sphere (+ body2's for hull pairs)
+        self._bp_joint2 = np.full(P, -1)  # −1: body2 is a fixed box
+        self._bp_c2 = np.zeros((P, 3))  # body2's centre (joint frame), or the box centre (world)
+        self._bp_box_R = np.tile(np.eye(3), (P, 1, 1))
+        self._bp_half = np.zeros((P, 3))
+        self._bp_usable = np.zeros(P, dtype=bool)
+        for k, spec in enumerate(self.pairs):
+            if spec.body1 not in spheres:
+                continue
+            j1, c1, r1 = spheres[spec.body1]
+            self._bp_joint1[k], self._bp_c1[k], self._bp_r[k] = j1, c1, r1
+            g2 = geoms[names.index(spec.body2)]
+            if spec.body2 in spheres:
+                j2, c2, r2 = spheres[spec.body2]
+                self._bp_joint2[k], self._bp_c2[k] = j2, c2
+                self._bp_r[k] += r2
+            elif g2.parentJoint == 0 and isinstance(g2.geometry, coal.Box):
+                self._bp_c2[k] = g2.placement.translation
+                self._bp_box_R[k] = g2.placement.rotation
+                self._bp_half[k] = np.array(g2.geometry.halfSide)
+            else:
+                continue
+            self._bp_usable[k] = True
+        self._bp_active = np.ones(P, dtype=bool)
+        self.broad_phase_skipped = 0  # pair evaluations skipped by the broad phase, over the run
+
+    def lower_bounds(self, state: RobotState) -> np.ndarray:
+        """A lower bound [m] of every pair's distance from bounding spheres (−inf where none is known)."""
+        out = np.full(len(self.pairs), -np.inf)
+        if not self._bp_usable.any():
+            return out
+        oMi = state.data.oMi
+        joints = set(self._bp_joint1[self._bp_usable]) | set(self._bp_joint2[self._bp_joint2 >= 0])
+        R = {j: oMi[int(j)].rotation for j in joints}
+        t = {j: oMi[int(j)].translation for j in joints}
+        for k in np.flatnonzero(self._bp_usable):
+            j1 = self._bp_joint1[k]
+            c1 = R[j1] @ self._bp_c1[k] + t[j1]
+            j2 = self._bp_joint2[k]
+            if j2 >= 0:
+                gap = float(np.linalg.norm(c1 - (R[j2] @ self._bp_c2[k] + t[j2])))
+            else:
+                local = self._bp_box_R[k].T @ (c1 - self._bp_c2[k])
+                gap = float(np.linalg.norm(local - np.clip(local, -self._bp_half[k], self._bp_half[k])))
+            out[k] = gap - self._bp_r[k]
+        return out
 
     def __len__(self) -> int:
         return self.n_rows
 
     def update(self, state: RobotState) -> None:
         """Compute every pair's distance at the state's configuration (witness points on demand)."""
+        bounds = self.lower_bounds(state)
+        active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
+        for k in np.flatnonzero(active != self._bp_active):
+            if active[k]:
+                self.gdata.activateCollisionPair(int(k))
+            else:
+                self.gdata.deactivateCollisionPair(int(k))
+        self._bp_active = active
+        self.broad_phase_skipped += int((~active).sum())
         pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
         pin.computeDistances(self.geom, self.gdata)
         self._results = self.gdata.distanceResults  # one conversion of the result vector per tick
         self._distances = np.fromiter(map(_min_distance, self._results), float, len(self.pairs))
+        self._distances[~active] = bounds[~active]
         self._readings = {}
 
     def reading(self, k: int) -> PairReading:

@@ -1,0 +1,64 @@
+"""Collision avoidance without hand-listed pairs: every robot body against every environment box, the far
+pairs skipped by a bounding-sphere bound that never exceeds the exact distance."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from scenario_factory import scenario_dict, write
+
+from mcret.fsm.controller import build_controller
+from mcret.fsm.loader import load_scenario
+from mcret.robots.model import RobotModel
+from mcret.robots.module import CollisionPairSpec
+from mcret.tasks.collision import CollisionAvoidance, box
+
+
+def _avoidance(robot: RobotModel) -> CollisionAvoidance:
+    boxes = [box("table", (0.5, 1.0, 0.04), (0.53, 0.0, 0.70), (0.0, 0.0, 0.0)),
+             box("wall", (0.05, 2.0, 2.0), (0.0, 0.55, 1.0), (0.0, 0.0, 0.3))]
+    pairs = [CollisionPairSpec(body1=b, body2=e) for e in ("table", "wall") for b in robot.collision_body_names]
+    pairs += list(robot.module.self_collisions)
+    return CollisionAvoidance(robot, pairs, boxes)
+
+
+def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotModel, rng: np.random.Generator,
+                                                                random_state) -> None:  # type: ignore[no-untyped-def]
+    fast, exact = _avoidance(robot), _avoidance(robot)
+    exact.lower_bounds = lambda state: np.full(len(exact.pairs), -np.inf)  # type: ignore[method-assign]
+    skipped = 0
+    for _ in range(25):
+        state = random_state(robot, rng, speed=0.0)
+        fast.update(state)
+        exact.update(state)
+        d, ref = fast.distances(), exact.distances()
+        bounds = fast.lower_bounds(state)
+        apart = bounds > 0  # (a sphere bound says nothing of a penetration depth; such pairs are evaluated)
+        assert np.all(bounds[apart] <= ref[apart] + 1e-9)
+        near = ref < fast.d_i + 0.05
+        assert np.allclose(d[near], ref[near], atol=1e-9)
+        assert np.all(d[~near] > fast.d_i[~near])  # far pairs stay outside their influence distance: no rows
+        skipped += fast.broad_phase_skipped
+        fast.broad_phase_skipped = 0
+    assert skipped > 0
+
+
+def test_a_scenario_without_collisions_gets_every_body_against_every_box(tmp_path: Path) -> None:
+    data = scenario_dict([], end=1.0)
+    data.pop("collisions", None)
+    loaded = load_scenario(write(tmp_path, data))
+    assert loaded.scenario.collisions == "auto"
+    robot = RobotModel(loaded.robot_module)
+    ctrl = build_controller(loaded, robot)
+    assert ctrl.ctx.collisions is not None
+    env_pairs = {(p.body1, p.body2) for p in ctrl.ctx.collisions.pairs if p.body2 == "table"}
+    assert env_pairs == {(b, "table") for b in robot.collision_body_names}
+    damper = robot.module.environment_collisions
+    assert all(p.d_i == damper.d_i for p in ctrl.ctx.collisions.pairs if p.body2 == "table")
+    # an explicit list still overrides
+    data["collisions"] = [{"body1": "R_WRIST_Y_S", "body2": "table"}]
+    loaded = load_scenario(write(tmp_path, data, "explicit.yaml"))
+    ctrl = build_controller(loaded, RobotModel(loaded.robot_module))
+    assert ctrl.ctx.collisions is not None
+    assert [p.body1 for p in ctrl.ctx.collisions.pairs if p.body2 == "table"] == ["R_WRIST_Y_S"]
