@@ -171,3 +171,17 @@ def test_backend_registry() -> None:
     assert {"kinematic", "pybullet"} <= set(available_backends())
     with pytest.raises(UnknownNameError, match="closest valid names: pybullet"):
         make_backend("pybulet")
+
+
+@scenario_runs
+def test_one_hand_table_without_a_collision_list_on_pybullet(tmp_path: Path) -> None:
+    """A hand-written one-hand table scenario with no `collisions:` block (collisions: auto): both events,
+    no fall, no unwanted contact, placement ≤ 1 cm / 5°."""
+    path = TABLE.parent / "one_hand_table.yaml"
+    assert "collisions" not in path.read_text().split("# every robot")[1].split("\n", 1)[1]
+    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["all_events_executed"] and not s["fall"] and s["unwanted_contact_count"] == 0
+    enter = s["events_executed"][0]
+    assert enter["placement_error_m"] <= 0.01 and enter["placement_angle_deg"] <= 5.0
