@@ -378,6 +378,8 @@ class Runner:
                 now = time.perf_counter()
                 if verdict_wall is None:
                     verdict_wall, verdict_time = now, ctx.control_time
+                    if ctx.failure_reason is not None:  # a state's own verdict (e.g. a Stabilize timeout)
+                        self._record_conditions([ctx.failure_reason])
                 if (now - verdict_wall >= POST_VERDICT_WALL or ctx.control_time - verdict_time >= POST_VERDICT_TIME
                         or measured is None or ctx.failure_reason is None):
                     self.verdict_to_exit = time.perf_counter() - verdict_wall
