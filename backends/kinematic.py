@@ -1,13 +1,67 @@
-"""The kinematic backend: integrates the QP's q̈ exactly (no physics), for fast deterministic runs."""
+"""The kinematic backend: integrates the QP's q̈ exactly (no physics), for fast deterministic runs.
+
+So that a kinematic pass predicts a simulator pass, it reports what a simulator would see geometrically:
+every robot collision hull that touches or penetrates an environment body (floor or box) is a contact, and
+the runner then applies the same unwanted-contact check as with PyBullet. Having no physics, it cannot
+fall; the runner checks static balance instead (``physics = False``).
+"""
 
 from __future__ import annotations
 
+import coal
 import numpy as np
+import pinocchio as pin
 
-from mcret.backends.base import BackendState, Command
+from mcret.backends.base import BackendState, Command, ContactReading
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.scene import Scene
+
+
+class GeometricContacts:
+    """Robot collision hulls against the environment's floors (half-spaces) and boxes, with coal.
+
+    Args:
+        robot: the robot model (its convex hulls).
+        scene: the environment.
+    """
+
+    def __init__(self, robot: RobotModel, scene: Scene) -> None:
+        self.robot = robot
+        self.geom = pin.GeometryModel()
+        for g in robot.collision_model.geometryObjects:
+            self.geom.addGeometryObject(g)
+        n = len(self.geom.geometryObjects)
+        self.bodies: list[str] = []
+        for plane in scene.planes:
+            shape = coal.Halfspace(np.array([0.0, 0.0, 1.0]), plane.height)
+            self.geom.addGeometryObject(pin.GeometryObject(plane.name, 0, 0, pin.SE3.Identity(), shape))
+            self.bodies.append(plane.name)
+        for b in scene.boxes:
+            self.geom.addGeometryObject(pin.GeometryObject(b.name, 0, 0, b.pose, coal.Box(*b.size)))
+            self.bodies.append(b.name)
+        self.pairs: list[tuple[str, str]] = []
+        for i in range(n):
+            for k, body in enumerate(self.bodies):
+                self.geom.addCollisionPair(pin.CollisionPair(i, n + k))
+                self.pairs.append((self.geom.geometryObjects[i].name, body))
+        self.data = robot.model.createData()
+        self.gdata = pin.GeometryData(self.geom)
+        for req in self.gdata.distanceRequests:
+            req.enable_signed_distance = True
+
+    def contacts(self, q: np.ndarray) -> list[ContactReading]:
+        """Every hull touching or penetrating an environment body at q (normal force unknown: 0)."""
+        if not self.pairs:
+            return []
+        pin.framesForwardKinematics(self.robot.model, self.data, q)
+        pin.updateGeometryPlacements(self.robot.model, self.data, self.geom, self.gdata)
+        pin.computeDistances(self.geom, self.gdata)
+        out = []
+        for (link, body), res in zip(self.pairs, self.gdata.distanceResults, strict=True):
+            if res.min_distance <= 0.0:
+                out.append(ContactReading(link, body, 0.0, np.array(res.getNearestPoint1())))
+        return out
 
 
 class KinematicBackend:
@@ -15,6 +69,7 @@ class KinematicBackend:
 
     name = "kinematic"
     closed_loop = True  # what it measures is the integrated state
+    physics = False  # it cannot fall: the runner checks static balance
 
     def __init__(self, **options: object) -> None:
         if options:
@@ -27,10 +82,11 @@ class KinematicBackend:
         """Start at q0, at rest."""
         self.robot, self.dt = robot, dt
         self.q, self.v = np.array(q0, dtype=float), np.zeros(robot.nv)
+        self.geometry = GeometricContacts(robot, scene)
 
     def read(self) -> BackendState:
-        """The integrated state."""
-        return BackendState(self.time, self.q.copy(), self.v.copy())
+        """The integrated state, with the hulls that touch the environment."""
+        return BackendState(self.time, self.q.copy(), self.v.copy(), self.geometry.contacts(self.q))
 
     def write(self, command: Command) -> None:
         """Integrate the command's q̈ over one period."""

@@ -34,6 +34,7 @@ from mcret.fsm.runlog import RunLog, write_json
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
+from mcret.tasks.support import signed_margin
 
 MAX_HELD_TICKS = 20  # consecutive ticks the last command may be reused when no QP converges
 POST_VERDICT_TIME = 0.5  # [s] of control time the simulator is still watched after a run's verdict ...
@@ -203,10 +204,20 @@ class Runner:
                 problems.append(f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m")
             if tilt > self.failure.tilt_max_deg:
                 problems.append(f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°")
+            if not getattr(self.backend, "physics", True):  # no simulator to fall in: check static balance
+                margin = signed_margin(ctx.state.com, ctx.support_hull())
+                if margin < 0:
+                    problems.append(f"fall: the CoM ground projection is {-margin * 1000:.0f} mm outside the support "
+                                    f"(static balance: the {self.backend.name} backend has no physics)")
         if ctx.collisions is not None and self.self_pairs:
             d = ctx.collisions.distances()
-            self.self_distance = float(d[self.self_pairs].min())
+            k = int(np.argmin(d[self.self_pairs]))
+            self.self_distance = float(d[self.self_pairs][k])
             self.min_self_distance = min(self.min_self_distance, self.self_distance)
+            if self.self_distance < 0:
+                pair = ctx.collisions.pairs[self.self_pairs[k]]
+                problems.append(f"self-collision: {pair.body1} and {pair.body2} penetrate by "
+                                f"{-self.self_distance * 1000:.1f} mm at t = {ctx.control_time:.3f} s")
         allowed = self._allowed_links()
         for c in measured.contacts:
             if c.link not in allowed.get(c.body, set()):
