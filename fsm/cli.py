@@ -7,13 +7,32 @@ from __future__ import annotations
 
 import argparse
 import json
+import pathlib
 import sys
 
 from mcret.errors import EXIT_BAD_INPUT, EXIT_OK, McretError
 
 
+def _bench_robustness(args: argparse.Namespace) -> int:
+    from mcret.benchmarks import robustness
+
+    backends = [b for b in args.backends.split(",") if b]
+    unknown = [b for b in backends if b not in ("pybullet", "kinematic")]
+    if unknown:
+        print(f"mcret bench robustness: unknown backend(s) {', '.join(unknown)}; choose from pybullet, kinematic",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    report = robustness.run(args.variants, args.seed, backends, args.workers,
+                            pathlib.Path(args.out) if args.out else None)
+    print(json.dumps(report, indent=2) if args.json else robustness.format_report(report))
+    return EXIT_OK
+
+
 def _bench(args: argparse.Namespace) -> int:
     from mcret.benchmarks import qp
+
+    if args.suite == "robustness":
+        return _bench_robustness(args)
 
     only = args.only.split(",") if args.only else None
     if only:
@@ -275,7 +294,16 @@ def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``mcret`` sub-command."""
     parser = argparse.ArgumentParser(prog="mcret", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
-    bench = sub.add_parser("bench", help="time the whole-body QP per control tick")
+    bench = sub.add_parser("bench", help="time the whole-body QP per control tick (qp), or run the robustness "
+                           "benchmark (robustness)")
+    bench.add_argument("suite", nargs="?", default="qp", choices=["qp", "robustness"],
+                       help="qp (default): per-tick QP timings; robustness: generated untuned scenarios and the "
+                       "real recordings on PyBullet and the kinematic backend")
+    bench.add_argument("--variants", type=int, default=30, help="robustness: generated scenarios (default 30)")
+    bench.add_argument("--seed", type=int, default=2016, help="robustness: generator seed")
+    bench.add_argument("--workers", type=int, default=2, help="robustness: runs in parallel (default 2)")
+    bench.add_argument("--backends", default="pybullet,kinematic", help="robustness: backends to run on")
+    bench.add_argument("--out", help="robustness: folder for the scenarios and run folders (default: a temp dir)")
     bench.add_argument("--json", action="store_true", help="print the results as JSON")
     bench.add_argument("--ticks", type=int, default=2000, help="timed ticks per problem (default 2000)")
     bench.add_argument("--warmup", type=int, default=100, help="untimed ticks first (default 100)")
