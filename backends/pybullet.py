@@ -50,6 +50,9 @@ def _quiet_c_output() -> Iterator[None]:
             os.close(fd)
 
 
+LOWER_SETTLE = 0.05  # [s] of servoed settling when the robot is put down
+
+
 class PybulletBackend:
     """PyBullet simulation of the robot in its scene.
 
@@ -211,9 +214,22 @@ class PybulletBackend:
         self.time += self.dt
 
     def lower(self, q: np.ndarray) -> None:
-        """Put the robot at rest at q (feet on the ground); physics takes over from the next write."""
+        """Put the robot at rest at q (feet just above the ground) and let it settle onto its feet with the
+        joints servoed at q for ``LOWER_SETTLE`` seconds, as a lifter lowers a robot whose joints hold their
+        posture: the controller's first torques then act on feet that touch the ground (dropped from even
+        half a millimetre, a foot is in the air for two control periods, and torques meant for a foot on
+        the ground spin it up to several rad/s)."""
+        p, cid = self.p, self.client
         self.hold(q, np.zeros(self.robot.nv))
         self.time -= self.dt
+        p.setJointMotorControlArray(self.body, self.idx, p.POSITION_CONTROL, targetPositions=list(q[7:]),
+                                    targetVelocities=[0.0] * len(self.idx), forces=list(self.robot.tau_max),
+                                    physicsClientId=cid)
+        for _ in range(max(1, round(LOWER_SETTLE / self.physics_dt))):
+            p.stepSimulation(physicsClientId=cid)
+        if self.control == "torque":  # hand the joints back to the controller's torques
+            p.setJointMotorControlArray(self.body, self.idx, p.VELOCITY_CONTROL, forces=[0.0] * len(self.idx),
+                                        physicsClientId=cid)
 
     def close(self) -> None:
         """Disconnect from the simulator and remove the temporary URDF."""

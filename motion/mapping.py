@@ -153,25 +153,27 @@ class Chain:
 @dataclass(frozen=True)
 class KeepOut:
     """A box [m] (robot world) that arm targets are pushed out of: the robot's pelvis, legs and lower torso,
-    inflated by the hand's half thickness. A target inside goes to the nearest of the box's front face
-    and its face on the arm's own side (a hanging arm maps to a hanging arm beside the thigh)."""
+    inflated by the hand's half thickness. A target inside goes to the nearest of the box's front face, its
+    back face and its face on the arm's own side (a hanging arm maps to a hanging arm beside the thigh; a
+    hand passing from the front to behind the back goes around the body on its own side)."""
 
     lower: np.ndarray
     upper: np.ndarray
 
     def push(self, points: np.ndarray, side: str) -> np.ndarray:
-        """(T, 3) points moved out of the box (right arm: to −y or +x; left arm: to +y or +x)."""
+        """(T, 3) points moved out of the box (right arm: to −y, +x or −x; left arm: to +y, +x or −x)."""
         out = points.copy()
         inside = np.all((points > self.lower) & (points < self.upper), axis=1)
         if not inside.any():
             return out
         p = points[inside]
-        front = self.upper[0] - p[:, 0]
-        lateral = (p[:, 1] - self.lower[1]) if side == "right" else (self.upper[1] - p[:, 1])
+        wall = self.lower[1] if side == "right" else self.upper[1]
+        exits = np.stack([self.upper[0] - p[:, 0], p[:, 0] - self.lower[0], np.abs(p[:, 1] - wall)], axis=1)
+        nearest = np.argmin(exits, axis=1)
         q = p.copy()
-        go_front = front < lateral
-        q[go_front, 0] = self.upper[0]
-        q[~go_front, 1] = self.lower[1] if side == "right" else self.upper[1]
+        q[nearest == 0, 0] = self.upper[0]
+        q[nearest == 1, 0] = self.lower[0]
+        q[nearest == 2, 1] = wall
         out[inside] = q
         return out
 

@@ -104,7 +104,7 @@ def test_a_hanging_arm_maps_to_a_hanging_arm_outside_the_robot_body(robot: Robot
     assert shoulder[2] - got["right_hand"][2] > 0.5
 
 
-def test_keep_out_pushes_an_arm_target_inside_the_body_to_its_own_side(robot: RobotModel) -> None:
+def test_keep_out_pushes_an_arm_target_inside_the_body_to_its_nearest_exit(robot: RobotModel) -> None:
     box = keep_out_box(robot)
     assert box is not None
     rng = np.random.default_rng(3)
@@ -113,9 +113,10 @@ def test_keep_out_pushes_an_arm_target_inside_the_body_to_its_own_side(robot: Ro
         pushed = box.push(inside, side)
         to_side = np.abs(inside[:, 1] - wall)
         to_front = box.upper[0] - inside[:, 0]
+        to_back = inside[:, 0] - box.lower[0]
         moved = np.linalg.norm(pushed - inside, axis=1)
-        assert moved == pytest.approx(np.minimum(to_side, to_front))  # the nearer of its two exits
-        assert np.all((pushed[:, 1] == wall) | (pushed[:, 0] == box.upper[0]))
+        assert moved == pytest.approx(np.minimum(np.minimum(to_side, to_front), to_back))  # its nearest exit
+        assert np.all((pushed[:, 1] == wall) | (pushed[:, 0] == box.upper[0]) | (pushed[:, 0] == box.lower[0]))
     outside = np.array([[0.6, -0.3, 1.0]])
     assert np.array_equal(box.push(outside, "right"), outside)
 
