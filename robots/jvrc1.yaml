@@ -67,9 +67,11 @@ surfaces:
 links_of_interest:
   right_foot: {frame: R_ANKLE_P_S, surface: RightSole}
   left_foot: {frame: L_ANKLE_P_S, surface: LeftSole}
-  # a hand on its edge may also brush the wrist-roll drum against the support
-  right_hand: {frame: R_WRIST_Y_S, surface: RightHand, contact_links: [R_ELBOW_Y_S, R_WRIST_R_S]}
-  left_hand: {frame: L_WRIST_Y_S, surface: LeftHand, contact_links: [L_ELBOW_Y_S, L_WRIST_R_S]}
+  # a hand on its edge may also brush the wrist-roll drum against the support, and the forearm (the
+  # ELBOW_P link, radius ~30 mm around the same axis) comes within ~5 mm of it: both are the hand's
+  # contact links, exempt from the support's damper while the hand is placed or in contact
+  right_hand: {frame: R_WRIST_Y_S, surface: RightHand, contact_links: [R_ELBOW_Y_S, R_WRIST_R_S, R_ELBOW_P_S]}
+  left_hand: {frame: L_WRIST_Y_S, surface: LeftHand, contact_links: [L_ELBOW_Y_S, L_WRIST_R_S, L_ELBOW_P_S]}
 
 # The robot joints that play the human skeleton's roles (motion/conventions.py): human arms are scaled by
 # the ratio of arm lengths (shoulder -> elbow -> wrist -> contact point) and hang from the robot's shoulder,
@@ -92,6 +94,9 @@ skeleton:
 collision_bodies: [PELVIS_S, WAIST_R_S, NECK_P_S, R_SHOULDER_Y_S, L_SHOULDER_Y_S, R_ELBOW_P_S, L_ELBOW_P_S,
                    R_ELBOW_Y_S, L_ELBOW_Y_S, R_WRIST_Y_S, L_WRIST_Y_S, R_HIP_Y_S, L_HIP_Y_S, R_KNEE_S,
                    L_KNEE_S, R_ANKLE_P_S, L_ANKLE_P_S]
+
+# Every collision body against every environment box (a scenario's `collisions: auto`): d_i, d_s [m], xi [m/s].
+environment_collisions: {d_i: 0.08, d_s: 0.01, xi: 0.2}
 
 # Minimal self-collision list: d_i influence distance [m], d_s security distance [m], xi damping [m/s].
 self_collisions:

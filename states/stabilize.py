@@ -64,14 +64,19 @@ class Stabilize(TrackingState):
         """(positioned?, surface-centre distance to x_surf [m], normal angle [deg]).
 
         Positioned: close to x_surf, turned to face the surface, and touching it (the centre within
-        ``touch`` of the surface plane) — a contact added in the air would lean on nothing.
+        ``touch`` of the surface plane) — a contact added in the air would lean on nothing. A centre pressed
+        below the plane (possible without a simulator) counts as on it: the distance is the in-plane one
+        plus the height above the surface.
         """
         assert self.position_task is not None and self.normal_task is not None
         here = ctx.state.frame_pose(self.position_task.frame_id).translation
-        distance = float(np.linalg.norm(self.target - here))
+        offset = here - self.target
+        height = float(offset @ self.normal)  # above the surface (> 0) or pressed into it (< 0, no simulator)
+        in_plane = offset - self.normal * height
+        distance = float(np.hypot(np.linalg.norm(in_plane), max(height, 0.0)))
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
         angle = math.degrees(math.acos(phi))
-        touching = float((here - self.target) @ self.normal) <= ctx.stabilize.touch
+        touching = height <= ctx.stabilize.touch
         ok = distance <= ctx.stabilize.distance and angle <= ctx.stabilize.angle_deg and touching
         return ok, distance, angle
 
