@@ -38,17 +38,17 @@ def test_a_falling_robot_stops_within_half_a_second_of_wall_time(tmp_path: Path)
 
 
 def test_init_puts_the_robot_down_when_a_reference_is_out_of_reach(tmp_path: Path) -> None:
-    """The right hand's first reference is 2.3 m high, above its reach: Init brings it as close as the
+    """The right hand's first reference is 2.15 m high, above its reach: Init brings it as close as the
     joint limits allow, stops when it no longer converges (well before its timeout), reports the residual,
     and tracking starts from where the hand is (the blended reference starts there)."""
     data = scenario_dict([], end=2.0, init={"start": "half_sitting", "settle": 0.0, "lift": 0.0, "timeout": 14.0})
-    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": [0.05, -0.25, 2.3]}]
+    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": [0.05, -0.25, 2.15]}]
     code = main(["run", str(write(tmp_path, data)), "--out", str(tmp_path / "run"), "--quiet"])
     s = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert code == 0, s["reason"]
     assert s["states_visited"][:2] == ["Init", "Track"]
     residual = s["metrics"]["init"]["residual_m"]
-    assert residual["right_hand"] > 0.2 and residual["left_hand"] < 0.05
+    assert residual["right_hand"] > 0.1 and residual["left_hand"] < 0.05
     log = np.load(tmp_path / "run" / "log.npz")
     lifter_time = float(log["time"][log["on_lifter"] == 1][-1])
     assert lifter_time < 10.0  # put down on the stall, not the 14 s timeout
