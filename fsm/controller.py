@@ -87,8 +87,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     elif isinstance(s.self_collisions, list):
         pairs += s.self_collisions
     if s.collisions == "auto":
-        damper = robot.module.environment_collisions.model_dump()
-        pairs += [CollisionPairSpec(body1=b, body2=box.name, **damper)
+        dampers = robot.module.environment_collisions
+        pairs += [CollisionPairSpec(body1=b, body2=box.name, **dampers.of(b).model_dump())
                   for box in scene.boxes for b in robot.collision_body_names]
     else:
         pairs += s.collisions

@@ -96,7 +96,15 @@ collision_bodies: [PELVIS_S, WAIST_R_S, NECK_P_S, R_SHOULDER_Y_S, L_SHOULDER_Y_S
                    L_KNEE_S, R_ANKLE_P_S, L_ANKLE_P_S]
 
 # Every collision body against every environment box (a scenario's `collisions: auto`): d_i, d_s [m], xi [m/s].
-environment_collisions: {d_i: 0.08, d_s: 0.01, xi: 0.2}
+# The values of the hand-tuned table scenarios: the wrist drums sit 5 mm above a hand's edge on a support and
+# the forearms 5-10 mm, so they get short distances.
+environment_collisions:
+  default: {d_i: 0.05, d_s: 0.01, xi: 0.3}
+  bodies:
+    R_ELBOW_Y_S: {d_i: 0.03, d_s: 0.002, xi: 0.3}
+    L_ELBOW_Y_S: {d_i: 0.03, d_s: 0.002, xi: 0.3}
+    R_ELBOW_P_S: {d_i: 0.04, d_s: 0.005, xi: 0.3}
+    L_ELBOW_P_S: {d_i: 0.04, d_s: 0.005, xi: 0.3}
 
 # Minimal self-collision list: d_i influence distance [m], d_s security distance [m], xi damping [m/s].
 self_collisions:

@@ -140,6 +140,10 @@ class RobotModel:
             for body in (pair.body1, pair.body2):
                 if body not in self.collision_body_names:
                     raise UnknownNameError("collision body", body, self.collision_body_names)
+        for body in module.environment_collisions.bodies:
+            if body not in self.collision_body_names:
+                raise UnknownNameError("collision body (environment_collisions.bodies)", body,
+                                       self.collision_body_names)
         self.mass = float(sum(i.mass for i in model.inertias))
 
     # ----------------------------------------------------------------------------------------- names

@@ -125,6 +125,18 @@ class DamperSpec(Strict):
         return self
 
 
+class EnvironmentDampers(Strict):
+    """The damper of every robot collision body against every environment box: a default and per-body
+    values (bodies that sit close to a support by design, such as a wrist drum just above a hand's edge)."""
+
+    default: DamperSpec = Field(default_factory=DamperSpec)
+    bodies: dict[str, DamperSpec] = Field(default_factory=dict)
+
+    def of(self, body: str) -> DamperSpec:
+        """The damper of one robot body."""
+        return self.bodies.get(body, self.default)
+
+
 class CollisionPairSpec(DamperSpec):
     """A pair of bodies kept apart by the velocity damper (8).
 
@@ -166,7 +178,7 @@ class RobotModule(Strict):
         "ones) → the robot frame at that joint: the chains the human limbs are scaled and anchored by"))
     collision_bodies: list[str] = Field(default_factory=list)
     self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
-    environment_collisions: DamperSpec = Field(default_factory=DamperSpec, description=(
+    environment_collisions: EnvironmentDampers = Field(default_factory=lambda: EnvironmentDampers(), description=(
         "the damper of every robot collision body against every environment box (a scenario's "
         "`collisions: auto`, the default)"))
     torque_limits: TorqueLimits | None = None

@@ -54,8 +54,8 @@ def test_a_scenario_without_collisions_gets_every_body_against_every_box(tmp_pat
     assert ctrl.ctx.collisions is not None
     env_pairs = {(p.body1, p.body2) for p in ctrl.ctx.collisions.pairs if p.body2 == "table"}
     assert env_pairs == {(b, "table") for b in robot.collision_body_names}
-    damper = robot.module.environment_collisions
-    assert all(p.d_i == damper.d_i for p in ctrl.ctx.collisions.pairs if p.body2 == "table")
+    dampers = robot.module.environment_collisions
+    assert all(p.d_i == dampers.of(p.body1).d_i for p in ctrl.ctx.collisions.pairs if p.body2 == "table")
     # an explicit list still overrides
     data["collisions"] = [{"body1": "R_WRIST_Y_S", "body2": "table"}]
     loaded = load_scenario(write(tmp_path, data, "explicit.yaml"))
