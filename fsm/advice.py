@@ -68,7 +68,8 @@ def warnings(loaded: LoadedScenario, robot: RobotModel, references: References |
                 add(loc, f"{ev.link} is to be put on {ev.surface}, whose face points away from the robot "
                     "(the robot stands behind its plane): the link cannot face it")
             if refs is not None and ev.link in arms and s.links[ev.link].track:
-                target = surface.project(refs.sample(ev.link, ev.t)[0])
+                track = ev.link if s.motion.type == "file" else (s.links[ev.link].human or ev.link)
+                target = surface.project(refs.sample(track, ev.t)[0])
                 shoulder, length = arms[ev.link]
                 gap = float(np.linalg.norm(target - shoulder)) - length
                 if gap > LEAN:

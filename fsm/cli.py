@@ -97,11 +97,16 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from mcret.fsm.advice import warnings
     from mcret.fsm.loader import load_scenario
+    from mcret.robots.model import RobotModel
 
     for path in args.scenarios:
-        load_scenario(path)
-        print(f"{path}: ok")
+        loaded = load_scenario(path)
+        found = warnings(loaded, RobotModel(loaded.robot_module, source_dir=loaded.path.parent))
+        for line in found:
+            print(line)
+        print(f"{path}: ok" + (f" ({len(found)} warning{'s' if len(found) != 1 else ''})" if found else ""))
     return EXIT_OK
 
 
