@@ -284,7 +284,7 @@ class Gains(Strict):
     com: Gain = Gain(stiffness=10.0, weight=10000.0)
     posture: Gain = Gain(stiffness=1.0, weight=1.0)
     init_posture: Gain = Gain(stiffness=5.0, weight=1.0)
-    base_orientation: Gain | None = Gain(stiffness=10.0, weight=100.0)
+    base_orientation: Gain | None = Gain(stiffness=10.0, weight=1000.0)
     com_height: float = Field(0.1, ge=0, description="weight of the CoM height (the standing height when put "
                               "down) relative to the CoM ground projection; 0: ground projection only")
 
