@@ -29,7 +29,7 @@ from mcret.tasks.stack import TaskStack
 
 
 def _gain(g: Gain) -> GainSet:
-    return GainSet(g.stiffness, g.weight, g.damping)
+    return GainSet(g.stiffness, g.weight, g.damping, g.max_error)
 
 
 def phase_gains(s: Scenario) -> PhaseGains:

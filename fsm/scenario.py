@@ -261,11 +261,13 @@ class LinkSpec(Strict):
 
 
 class Gain(Strict):
-    """Stiffness K [1/s²] (damping 2√K unless given [1/s]) and weight of a task."""
+    """Stiffness K [1/s²] (damping 2√K unless given [1/s]) and weight of a task; for link position tasks the
+    error fed back is clipped to ``max_error`` [m] (a reference out of reach asks for a bounded acceleration)."""
 
     stiffness: float = Field(gt=0)
     damping: float | None = Field(None, ge=0)
     weight: float = Field(gt=0)
+    max_error: float | None = Field(None, gt=0, description="link position tasks: clip the error to this [m]")
 
 
 class StabilizeGain(Gain):
@@ -279,12 +281,12 @@ class Gains(Strict):
     """Gains per phase (paper: K = 5 in Init, 40 in Track)."""
 
     init: Gain = Gain(stiffness=5.0, weight=100.0)
-    track: Gain = Gain(stiffness=40.0, weight=1000.0)
+    track: Gain = Gain(stiffness=40.0, weight=1000.0, max_error=0.1)
     stabilize: StabilizeGain = StabilizeGain(stiffness=20.0, weight=1000.0)
     com: Gain = Gain(stiffness=10.0, weight=10000.0)
     posture: Gain = Gain(stiffness=1.0, weight=1.0)
     init_posture: Gain = Gain(stiffness=5.0, weight=1.0)
-    base_orientation: Gain | None = Gain(stiffness=10.0, weight=1000.0)
+    base_orientation: Gain | None = Gain(stiffness=10.0, weight=100.0)
     com_height: float = Field(0.1, ge=0, description="weight of the CoM height (the standing height when put "
                               "down) relative to the CoM ground projection; 0: ground projection only")
 

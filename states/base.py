@@ -67,7 +67,7 @@ class TrackingState(State):
             if link.track is None or name in skip or name in ctx.stack.contacts:
                 continue
             task = PositionTask(f"{name}/track", link.frame_id, stiffness=g.stiffness, damping=g.damping,
-                                weight=g.weight)
+                                weight=g.weight, max_error=g.max_error)
             self.trackers[name] = task
             self.add_task(ctx, task)
         self.lift_normals = {}

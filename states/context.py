@@ -102,6 +102,7 @@ class GainSet:
     stiffness: float
     weight: float
     damping: float | None = None
+    max_error: float | None = None
 
 
 @dataclass

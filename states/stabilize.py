@@ -100,8 +100,11 @@ class Stabilize(TrackingState):
             # turned and above x_surf: go straight down (once touching, friction would stop any sliding)
             self.descending = True
             ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
-        if self.descending:  # aim a little below the surface: the link reaches it at a small speed
-            self.position_task.set_target(self.target - self.normal * ctx.stabilize.press)
+        if self.descending:  # aim a little below the surface: the link reaches it at a small speed; once
+            # on it, at the surface itself (without a simulator nothing stops a pressing link, and pressing one
+            # end of the surface in tilts it)
+            on_it = float(offset @ self.normal) <= 0.0
+            self.position_task.set_target(self.target - self.normal * (0.0 if on_it else ctx.stabilize.press))
         else:
             lift = max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)), 0.3)
             self.position_task.set_target(self.target + self.normal * self.approach * lift)

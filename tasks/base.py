@@ -25,12 +25,16 @@ class Task(ABC):
         damping: D [1/s], scalar or one per dimension; default 2√K (critical damping).
         weight: w, the task's weight in the cost.
         dim_weights: per-dimension weights ω (default all 1).
+        max_error: the error's norm is clipped to this in the feedback K e (None: no clipping), so that
+            a reference out of reach asks for a bounded acceleration instead of one that grows with the
+            distance (and pulls the whole robot after the link).
     """
 
     def __init__(self, name: str, dim: int, *, stiffness: float | np.ndarray = 1.0,
                  damping: float | np.ndarray | None = None, weight: float = 1.0,
-                 dim_weights: np.ndarray | list[float] | None = None) -> None:
+                 dim_weights: np.ndarray | list[float] | None = None, max_error: float | None = None) -> None:
         self.name = name
+        self.max_error = max_error
         self.dim = dim
         self.weight = float(weight)
         self.dim_weights = np.ones(dim) if dim_weights is None else np.asarray(dim_weights, dtype=float)
@@ -79,7 +83,11 @@ class Task(ABC):
         return self._desired(self.compute_error(state), self.compute_velocity(state))
 
     def _desired(self, error: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """τ̈ᵈ = τ̈_ref + D (τ̇_ref − τ̇) + K e from the task's error and velocity."""
+        """τ̈ᵈ = τ̈_ref + D (τ̇_ref − τ̇) + K e from the task's error and velocity (e clipped to ``max_error``)."""
+        if self.max_error is not None:
+            norm = float(np.linalg.norm(error))
+            if norm > self.max_error:
+                error = error * (self.max_error / norm)
         return self.ref_acceleration + self.damping * (self.ref_velocity - velocity) + self.stiffness * error
 
     def weighted_rows(self, J: np.ndarray, error: np.ndarray, velocity: np.ndarray,
