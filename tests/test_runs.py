@@ -185,3 +185,18 @@ def test_one_hand_table_without_a_collision_list_on_pybullet(tmp_path: Path) -> 
     assert s["all_events_executed"] and not s["fall"] and s["unwanted_contact_count"] == 0
     enter = s["events_executed"][0]
     assert enter["placement_error_m"] <= 0.01 and enter["placement_angle_deg"] <= 5.0
+
+
+REAL = sorted((TABLE.parent / "real").glob("*.yaml"))
+
+
+@scenario_runs
+@pytest.mark.parametrize("path", REAL, ids=[p.stem for p in REAL])
+def test_real_recordings_run_to_done_on_pybullet(tmp_path: Path, path: Path) -> None:
+    """Every real-recording scenario (untuned): Done, no fall, no unwanted contact; no link jumps when
+    tracking starts (within 2 cm of its blended reference over the first second)."""
+    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["final_state"] == "Done" and not s["fall"] and s["unwanted_contact_count"] == 0
+    assert all(d <= 0.02 for d in s["metrics"]["init"]["start_deviation_max_m"].values())
