@@ -36,6 +36,9 @@ from mcret.spatial import cross
 
 _min_distance = operator.attrgetter("min_distance")
 BROAD_PHASE_MARGIN = 0.05  # [m] a pair is evaluated exactly when its bound is within d_i + this
+# The bound costs ~60 µs a tick in numpy overhead and ~0.3 µs a pair, the exact hull distance ~0.7 µs a pair
+# (measured here, docs/robustness.md): below this many pairs every pair is evaluated exactly.
+BROAD_PHASE_MIN_PAIRS = 128
 
 
 @dataclass(frozen=True)
@@ -170,28 +173,38 @@ class CollisionAvoidance:
             else:
                 continue
             self._bp_usable[k] = True
+        self._bp_joints = sorted({int(j) for j in self._bp_joint1[self._bp_usable]}
+                                 | {int(j) for j in self._bp_joint2[self._bp_usable] if j >= 0})
+        slot = {j: i for i, j in enumerate(self._bp_joints)}
+        self._bp_slot1 = np.array([slot.get(int(j), 0) for j in self._bp_joint1], dtype=int)
+        self._bp_slot2 = np.array([slot.get(int(j), 0) for j in self._bp_joint2], dtype=int)
+        self._bp_box_RT = np.ascontiguousarray(np.transpose(self._bp_box_R, (0, 2, 1)))
+        self._bp_hull_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 >= 0))
+        self._bp_box_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 < 0))
         self._bp_active = np.ones(P, dtype=bool)
+        self.broad_phase = P >= BROAD_PHASE_MIN_PAIRS  # worth its fixed cost only with many pairs
         self.broad_phase_skipped = 0  # pair evaluations skipped by the broad phase, over the run
 
     def lower_bounds(self, state: RobotState) -> np.ndarray:
         """A lower bound [m] of every pair's distance from bounding spheres (−inf where none is known)."""
         out = np.full(len(self.pairs), -np.inf)
-        if not self._bp_usable.any():
+        if not self._bp_joints:
             return out
         oMi = state.data.oMi
-        joints = set(self._bp_joint1[self._bp_usable]) | set(self._bp_joint2[self._bp_joint2 >= 0])
-        R = {j: oMi[int(j)].rotation for j in joints}
-        t = {j: oMi[int(j)].translation for j in joints}
-        for k in np.flatnonzero(self._bp_usable):
-            j1 = self._bp_joint1[k]
-            c1 = R[j1] @ self._bp_c1[k] + t[j1]
-            j2 = self._bp_joint2[k]
-            if j2 >= 0:
-                gap = float(np.linalg.norm(c1 - (R[j2] @ self._bp_c2[k] + t[j2])))
-            else:
-                local = self._bp_box_R[k].T @ (c1 - self._bp_c2[k])
-                gap = float(np.linalg.norm(local - np.clip(local, -self._bp_half[k], self._bp_half[k])))
-            out[k] = gap - self._bp_r[k]
+        M = np.array([oMi[j].homogeneous for j in self._bp_joints])  # (J, 4, 4)
+        R, t = M[:, :3, :3], M[:, :3, 3]
+        h, b = self._bp_hull_pairs, self._bp_box_pairs
+        if h.size:
+            s1, s2 = self._bp_slot1[h], self._bp_slot2[h]
+            c1 = (R[s1] @ self._bp_c1[h][:, :, None])[:, :, 0] + t[s1]
+            c2 = (R[s2] @ self._bp_c2[h][:, :, None])[:, :, 0] + t[s2]
+            out[h] = np.linalg.norm(c1 - c2, axis=1) - self._bp_r[h]
+        if b.size:
+            s1 = self._bp_slot1[b]
+            c1 = (R[s1] @ self._bp_c1[b][:, :, None])[:, :, 0] + t[s1]
+            local = (self._bp_box_RT[b] @ (c1 - self._bp_c2[b])[:, :, None])[:, :, 0]
+            half = self._bp_half[b]
+            out[b] = np.linalg.norm(local - np.clip(local, -half, half), axis=1) - self._bp_r[b]
         return out
 
     def __len__(self) -> int:
@@ -199,7 +212,7 @@ class CollisionAvoidance:
 
     def update(self, state: RobotState) -> None:
         """Compute every pair's distance at the state's configuration (witness points on demand)."""
-        bounds = self.lower_bounds(state)
+        bounds = self.lower_bounds(state) if self.broad_phase else np.full(len(self.pairs), -np.inf)
         active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
         for k in np.flatnonzero(active != self._bp_active):
             if active[k]:
@@ -210,9 +223,13 @@ class CollisionAvoidance:
         self.broad_phase_skipped += int((~active).sum())
         pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
         pin.computeDistances(self.geom, self.gdata)
-        self._results = self.gdata.distanceResults  # one conversion of the result vector per tick
-        self._distances = np.fromiter(map(_min_distance, self._results), float, len(self.pairs))
-        self._distances[~active] = bounds[~active]
+        self._results = results = self.gdata.distanceResults
+        if active.all():  # one pass over the whole result vector
+            self._distances = np.fromiter(map(_min_distance, results), float, len(self.pairs))
+        else:  # only the evaluated pairs are read; a skipped pair's distance is its bound (> d_i)
+            self._distances = bounds.copy()
+            near = np.flatnonzero(active)
+            self._distances[near] = [results[k].min_distance for k in near.tolist()]
         self._readings = {}
 
     def reading(self, k: int) -> PairReading:

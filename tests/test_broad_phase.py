@@ -26,6 +26,7 @@ def _avoidance(robot: RobotModel) -> CollisionAvoidance:
 def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotModel, rng: np.random.Generator,
                                                                 random_state) -> None:  # type: ignore[no-untyped-def]
     fast, exact = _avoidance(robot), _avoidance(robot)
+    fast.broad_phase = True  # (44 pairs: below the size where it is on by itself)
     exact.lower_bounds = lambda state: np.full(len(exact.pairs), -np.inf)  # type: ignore[method-assign]
     skipped = 0
     for _ in range(25):
