@@ -20,7 +20,8 @@ from mcret.robots.state import RobotState
 HAND_CLEARANCE = 0.03  # [m] the keep-out box is inflated by this (a hand's half thickness plus a margin)
 
 
-def _polyline(points: list[np.ndarray]) -> float:
+def polyline_length(points: list[np.ndarray]) -> float:
+    """Length [m] of the polyline through the points."""
     return float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
 
 
@@ -46,8 +47,8 @@ def body_scale(motion: Motion, robot: RobotModel, pelvis_scale: float | None) ->
         human = [find_role(motion.segments, f"{side}_{j}") for j in LEG]
         frames = [robot.module.skeleton.get(f"{side}_{j}") for j in LEG]
         if all(human) and all(frames):
-            h = _polyline([motion.positions[0, motion.index(n)] for n in human if n])
-            r = _polyline([state.frame_pose(robot.frame_id(f)).translation for f in frames if f])
+            h = polyline_length([motion.positions[0, motion.index(n)] for n in human if n])
+            r = polyline_length([state.frame_pose(robot.frame_id(f)).translation for f in frames if f])
             if h > 1e-3:
                 ratios.append(r / h)
     return float(np.mean(ratios)) if ratios else 1.0
@@ -80,7 +81,7 @@ def limb_chains(motion: Motion, points: dict[str, SegmentPoint], targets: dict[s
         human.append(point_trajectory(motion, point)[0])
         frames = [state.frame_pose(robot.frame_id(skeleton[r])).translation.copy() for r in roles]
         frames.append(state.frame_pose(targets[track]).translation.copy())
-        h, r = _polyline(human), _polyline(frames)
+        h, r = polyline_length(human), polyline_length(frames)
         if h < 1e-3 or r < 1e-3:
             continue
         if kind == "arm":
