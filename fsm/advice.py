@@ -11,7 +11,6 @@ import itertools
 
 import numpy as np
 
-from mcret.fsm.chains import polyline_length
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
