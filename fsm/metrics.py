@@ -65,6 +65,14 @@ def support_margins(robot: RobotModel, surfaces: list[str], q: np.ndarray, in_co
     return out
 
 
+def _error_stats(pos: np.ndarray, ref: np.ndarray, mask: np.ndarray) -> dict[str, float]:
+    """RMS and max distance [m] between (T, 3) positions and references over the masked ticks (empty if none)."""
+    if not mask.any():
+        return {}
+    err = np.linalg.norm(pos[mask] - ref[mask], axis=1)
+    return {"rms_m": float(np.sqrt(np.mean(err**2))), "max_m": float(err.max()), "ticks": int(mask.sum())}
+
+
 def init_metrics(log: dict[str, np.ndarray], link_names: list[str], tracked: list[str], nominal_base: np.ndarray,
                  window: float = 1.0) -> dict[str, dict[str, float]]:
     """Init residuals and the start of tracking (see the module docstring).
@@ -120,11 +128,9 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
     track: dict[str, dict[str, float]] = {}
     slip: dict[str, float] = {}
     for i, name in enumerate(link_names):
-        mask = tracking[:, i] & running & on_ground
-        if mask.any():
-            err = np.linalg.norm(pos[mask, i] - ref[mask, i], axis=1)
-            track[name] = {"rms_m": float(np.sqrt(np.mean(err**2))), "max_m": float(err.max()),
-                           "ticks": int(mask.sum())}
+        stats = _error_stats(pos[:, i], ref[:, i], tracking[:, i] & running & on_ground)
+        if stats:
+            track[name] = stats
         worst = 0.0
         held = contact[:, i] & on_ground
         start = None
@@ -140,10 +146,9 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
     out["tracking"] = track
     late: dict[str, dict[str, float]] = {}
     for i, name in enumerate(link_names):
-        mask = tracking[:, i] & (log["t"] > 1.0) & on_ground
-        if mask.any():
-            err = np.linalg.norm(pos[mask, i] - ref[mask, i], axis=1)
-            late[name] = {"rms_m": float(np.sqrt(np.mean(err**2))), "max_m": float(err.max())}
+        stats = _error_stats(pos[:, i], ref[:, i], tracking[:, i] & (log["t"] > 1.0) & on_ground)
+        if stats:
+            late[name] = stats
     out["tracking_after_first_second"] = late
     out["slip_m"] = slip
     if margins is not None:

@@ -22,11 +22,7 @@ class Init(State):
     tolerance, or the posture has stopped converging: a reference out of reach is reported, not a
     failure), ``down`` (the runner puts the robot on the ground and the controller switches to dynamic
     mode with C ← E1), ``settle`` (standing for a short time before tracking starts, the free links held
-    where the lifter phase left them).
-
-    Attributes:
-        residuals: each link's position error [m] when the robot was put down.
-        converged: why the lifter phase ended: ``tolerance``, ``stalled`` or ``timeout``.
+    where the lifter phase left them). Each link's residual is in the run metrics (computed from the log).
     """
 
     name = "Init"
@@ -37,15 +33,12 @@ class Init(State):
         self.link_tasks: dict[str, PositionTask] = {}
         self.elapsed = 0.0
         self.settled = 0.0
-        self.residuals: dict[str, float] = {}
-        self.converged = ""
         self._history: deque[np.ndarray] = deque()
 
     def start(self, ctx: Context) -> None:
         """Set up QP (12) on the fixed base."""
         self.phase = "lifter"
         self.elapsed = self.settled = 0.0
-        self.residuals, self.converged = {}, ""
         self._history = deque(maxlen=max(2, round(ctx.init.stall_window / ctx.dt) + 1))
         ctx.on_lifter = True
         ctx.stack.set_mode("kinematic")
@@ -94,10 +87,7 @@ class Init(State):
         """Advance the initialisation; output ``initialized`` when standing and settled."""
         self.elapsed += ctx.dt
         if self.phase == "lifter":
-            reason = self._lifter_done(ctx)
-            if reason:
-                self.converged = reason
-                self.residuals = self.errors(ctx)
+            if self._lifter_done(ctx):
                 self.phase = "down"
                 ctx.lower_request = True  # the runner puts the robot down before the next tick
             return None
