@@ -41,6 +41,16 @@ POST_VERDICT_TIME = 0.5  # [s] of control time the simulator is still watched af
 POST_VERDICT_WALL = 0.3  # ... but never more than this much wall time [s]
 
 
+@dataclass(frozen=True)
+class Condition:
+    """A failure condition seen in a tick: its kind (``fall``, ``unwanted collision``, ...), the key it is
+    counted under once (the kind, with the link for unwanted collisions) and the message."""
+
+    condition: str
+    key: str
+    message: str
+
+
 @dataclass
 class RunOptions:
     """Command-line overrides of a run."""
@@ -191,24 +201,27 @@ class Runner:
         return out
 
     # ----------------------------------------------------------------------------------- checks
-    def _check(self, measured: BackendState) -> list[str]:
-        """Every failure condition that holds this tick (fall by height, fall by tilt, unwanted contacts)."""
+    def _check(self, measured: BackendState) -> list[Condition]:
+        """Every failure condition that holds this tick (falls, self-collision, unwanted contacts)."""
         ctx = self.ctx
-        problems: list[str] = []
+        problems: list[Condition] = []
         base = pin.XYZQUATToSE3(measured.q[:7])
         tilt = math.degrees(math.acos(float(np.clip(base.rotation[2, 2], -1.0, 1.0))))
         self.max_tilt_deg = max(self.max_tilt_deg, tilt)
         if not ctx.on_lifter:
             self.min_base_height = min(self.min_base_height, float(base.translation[2]))
             if base.translation[2] < self.failure.base_height_min:
-                problems.append(f"fall: base at {base.translation[2]:.3f} m, below {self.failure.base_height_min} m")
+                problems.append(Condition("fall", "fall", f"fall: base at {base.translation[2]:.3f} m, below "
+                                          f"{self.failure.base_height_min} m"))
             if tilt > self.failure.tilt_max_deg:
-                problems.append(f"fall: base tilted {tilt:.1f}°, more than {self.failure.tilt_max_deg}°")
+                problems.append(Condition("fall", "fall", f"fall: base tilted {tilt:.1f}°, more than "
+                                          f"{self.failure.tilt_max_deg}°"))
             if not getattr(self.backend, "physics", True):  # no simulator to fall in: check static balance
                 margin = signed_margin(ctx.state.com, ctx.support_hull())
                 if margin < 0:
-                    problems.append(f"fall: the CoM ground projection is {-margin * 1000:.0f} mm outside the support "
-                                    f"(static balance: the {self.backend.name} backend has no physics)")
+                    problems.append(Condition("fall", "fall", f"fall: the CoM ground projection is "
+                                              f"{-margin * 1000:.0f} mm outside the support (static balance: the "
+                                              f"{self.backend.name} backend has no physics)"))
         if ctx.collisions is not None and self.self_pairs:
             d = ctx.collisions.distances()
             k = int(np.argmin(d[self.self_pairs]))
@@ -216,27 +229,26 @@ class Runner:
             self.min_self_distance = min(self.min_self_distance, self.self_distance)
             if self.self_distance < 0:
                 pair = ctx.collisions.pairs[self.self_pairs[k]]
-                problems.append(f"self-collision: {pair.body1} and {pair.body2} penetrate by "
-                                f"{-self.self_distance * 1000:.1f} mm at t = {ctx.control_time:.3f} s")
+                problems.append(Condition("self-collision", "self-collision",
+                                          f"self-collision: {pair.body1} and {pair.body2} penetrate by "
+                                          f"{-self.self_distance * 1000:.1f} mm at t = {ctx.control_time:.3f} s"))
         allowed = self._allowed_links()
         for c in measured.contacts:
             if c.link not in allowed.get(c.body, set()):
                 self.unwanted.append({"time": round(ctx.control_time, 4), "link": c.link, "body": c.body,
                                       "force_N": c.normal_force})
                 if self.failure.unwanted_contact:
-                    problems.append(f"unwanted collision: {c.link} touches {c.body} at t = {ctx.control_time:.3f} s")
+                    problems.append(Condition("unwanted collision", f"unwanted collision {c.link}",
+                                              f"unwanted collision: {c.link} touches {c.body} at t = "
+                                              f"{ctx.control_time:.3f} s"))
         return problems
 
-    def _record_conditions(self, problems: list[str]) -> None:
-        """Keep the first occurrence of every kind of failure condition (kind: the text before the colon,
-        with the link for unwanted collisions)."""
-        for message in problems:
-            kind = message.split(":")[0]
-            if kind == "unwanted collision":
-                kind += " " + message.split(":")[1].split(" touches ")[0].strip()
-            if kind not in self.conditions:
-                self.conditions[kind] = {"condition": message.split(":")[0], "message": message,
-                                         "control_time_s": round(self.ctx.control_time, 4)}
+    def _record_conditions(self, problems: list[Condition]) -> None:
+        """Keep the first occurrence of every kind of failure condition."""
+        for c in problems:
+            if c.key not in self.conditions:
+                self.conditions[c.key] = {"condition": c.condition, "message": c.message,
+                                          "control_time_s": round(self.ctx.control_time, 4)}
 
     def _allowed_links(self) -> dict[str, set[str]]:
         """Environment body → robot links allowed to touch it now (contacts, stabilising, just released)."""
@@ -355,7 +367,8 @@ class Runner:
                     self.held_ticks += 1
                     if self.last_solution is None or self.failed_in_a_row > MAX_HELD_TICKS:
                         machine.abort(f"infeasible QP in {machine.state}: {exc}")
-                        self._record_conditions([f"infeasible QP: {exc}"])
+                        self._record_conditions([Condition("infeasible QP", "infeasible QP",
+                                                           f"infeasible QP: {exc}")])
                         self.verdict_to_exit = 0.0
                         return "failed", ctx.failure_reason
                     sol = self.last_solution
@@ -374,7 +387,7 @@ class Runner:
                 problems = self._check(measured)
                 self._record_conditions(problems)
                 if problems and machine.state != "Failed":
-                    machine.abort(problems[0])
+                    machine.abort(problems[0].message)
             self.timing["update"].append(t1 - t0)
             self.timing["build"].append(sol.build_time)
             self.timing["solve"].append(sol.solve_time)
@@ -390,7 +403,8 @@ class Runner:
                 if verdict_wall is None:
                     verdict_wall, verdict_time = now, ctx.control_time
                     if ctx.failure_reason is not None:  # a state's own verdict (e.g. a Stabilize timeout)
-                        self._record_conditions([ctx.failure_reason])
+                        self._record_conditions([Condition(ctx.failure_reason, ctx.failure_reason,
+                                                           ctx.failure_reason)])
                 if (now - verdict_wall >= POST_VERDICT_WALL or ctx.control_time - verdict_time >= POST_VERDICT_TIME
                         or measured is None or ctx.failure_reason is None):
                     self.verdict_to_exit = time.perf_counter() - verdict_wall
