@@ -112,7 +112,7 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                   stabilize=StabilizeParams(s.stabilize.t_epsilon, s.stabilize.completion.distance,
                                             s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
                                             s.stabilize.handoff, s.stabilize.completion.touch,
-                                            s.stabilize.completion.press),
+                                            s.stabilize.completion.press, s.stabilize.prealign),
                   init=s.init, mu=s.mu, dt=s.dt,
                   collisions=collisions, nominal_base=nominal,
                   release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))

@@ -320,6 +320,9 @@ class StabilizeSpec(Strict):
     """Stabilisation before contact: starts t_ε [s] before t_j."""
 
     t_epsilon: float = Field(1.0, gt=0)
+    prealign: float = Field(1.0, ge=0, description=(
+        "[s] before the stabilisation starts (t_j − t_ε − prealign), the link of the next enter event begins "
+        "to turn its contact surface towards the environment surface while it still tracks the human; 0: off"))
     completion: Completion = Completion()
     handoff: float = Field(0.1, ge=0, description="force hand-off time when a contact is released [s]")
 

@@ -65,6 +65,7 @@ class RobotModel:
         q_min, q_max: configuration bounds (nq,), ±inf on the free-flyer.
         v_max: velocity bounds (nv,) [rad/s], inf on the free-flyer.
         tau_max: torque bounds (na,) [N·m].
+        limit_deceleration: the braking reserve of the joint-limit bounds [rad/s²].
     """
 
     def __init__(self, module: RobotModule, source_dir: Path | None = None) -> None:
@@ -114,6 +115,7 @@ class RobotModel:
         self.v_max = np.full(self.nv, np.inf)
         self.v_max[6:] = model.velocityLimit[6:]
         self.tau_max = np.array(model.effortLimit[6:], dtype=float)
+        self.limit_deceleration = module.limit_deceleration
         if module.torque_limits is not None:
             self.tau_max[:] = module.torque_limits.default
             self.set_torque_limits(module.torque_limits.joints)

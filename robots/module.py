@@ -182,4 +182,7 @@ class RobotModule(Strict):
         "the damper of every robot collision body against every environment box (a scenario's "
         "`collisions: auto`, the default)"))
     torque_limits: TorqueLimits | None = None
+    limit_deceleration: float = Field(20.0, gt=0, description=(
+        "the deceleration [rad/s²] every joint keeps in reserve to stop before its position limit: the QP "
+        "slows a joint down as it nears a limit instead of asking it to stop in one control period"))
     pybullet: PybulletFix = PybulletFix(missing_inertial_mass=1e-6)

@@ -84,6 +84,7 @@ class StabilizeParams:
     handoff: float
     touch: float = 0.002
     press: float = 0.01
+    prealign: float = 1.0
 
 
 @dataclass

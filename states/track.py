@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from mcret.states.balance import update_com_target
 from mcret.states.base import TrackingState
-from mcret.states.context import Context
+from mcret.states.context import ContactEvent, Context
+from mcret.tasks.link import ContactNormalTask
 
 
 class Track(TrackingState):
@@ -12,12 +13,22 @@ class Track(TrackingState):
 
     Outputs: ``approach`` when t ≥ t_j − t_ε before an enter event, ``leave`` when t ≥ t_j of a leave
     event, ``end`` when the motion is over and no event is left.
+
+    From t_j − t_ε − ``prealign`` on, the link of the next enter event also turns its contact surface
+    towards the environment surface (the contact-normal task, with the normal gains), so that Stabilize
+    starts from a link that already faces its surface instead of one the posture and collision terms have
+    left turned any way.
     """
 
     name = "Track"
 
+    def __init__(self) -> None:
+        super().__init__()
+        self.prealigning: ContactNormalTask | None = None
+
     def start(self, ctx: Context) -> None:
         """Add the trackers of every free link."""
+        self.prealigning = None
         self.start_tracking(ctx)
         update_com_target(ctx)
 
@@ -30,7 +41,25 @@ class Track(TrackingState):
                 return "leave"
             if event.type == "enter" and t >= event.t - ctx.stabilize.t_epsilon - 1e-9:
                 return "approach"
+            self._prealign(ctx, event, t)
         elif t >= ctx.references.end - 1e-9:
             return "end"
         self.update_tracking(ctx)
         return None
+
+    def _prealign(self, ctx: Context, event: ContactEvent, t: float) -> None:
+        """Add the contact-normal task of the next enter event's link once its pre-alignment window opens."""
+        if (self.prealigning is not None or event.type != "enter" or event.link not in self.trackers
+                or ctx.stabilize.prealign <= 0
+                or t < event.t - ctx.stabilize.t_epsilon - ctx.stabilize.prealign - 1e-9):
+            return
+        gn = ctx.gains.normal
+        self.prealigning = ContactNormalTask(f"{event.link}/prealign", ctx.links[event.link].frame_id,
+                                             ctx.surface(event.surface).normal, stiffness=gn.stiffness,
+                                             weight=gn.weight)
+        self.add_task(ctx, self.prealigning)
+
+    def teardown(self, ctx: Context) -> None:
+        """Remove the trackers and the pre-alignment task."""
+        super().teardown(ctx)
+        self.prealigning = None

@@ -229,7 +229,7 @@ class TaskStack:
         else:
             lb[:6], ub[:6] = -np.inf, np.inf
         lb[6:], ub[6:] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
-                                                   robot.v_max[6:], dt)
+                                                   robot.v_max[6:], dt, robot.limit_deceleration)
         nc = len(contacts)
         Jc = np.empty((6 * nc, nv))
         bc = np.empty(6 * nc)

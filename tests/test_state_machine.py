@@ -220,3 +220,26 @@ def test_mermaid_lists_every_transition():
     text = mermaid()
     for tr in TRANSITIONS:
         assert f"{tr.source} --> {tr.dest or tr.source}: {tr.output}" in text
+
+
+def test_the_next_contact_link_turns_to_its_surface_from_t_j_minus_t_eps_minus_prealign(tmp_path):
+    events = [ev("right_hand", 3.0, "enter"), ev("right_hand", 4.0, "leave"), ev("left_hand", 6.5, "enter")]
+    loaded = load_scenario(write(tmp_path, scenario_dict(events, end=7.5)))
+    ctrl = build_controller(loaded, load_robot("jvrc1"), overrides={"Stabilize": PositionedAfter()})
+    ctx, machine = ctrl.ctx, ctrl.machine
+    prealign = loaded.scenario.stabilize.prealign
+    seen: dict[str, list[tuple[float, str]]] = {"right_hand": [], "left_hand": []}
+    for _ in range(int(40 / DT)):
+        machine.tick()
+        ctx.lower_request = False
+        for link, times in seen.items():
+            if f"{link}/prealign" in ctx.stack.tasks:
+                times.append((ctx.clock.t, machine.state))
+        if machine.finished:
+            break
+    assert machine.state == "Done"
+    for link, t_j in (("right_hand", 3.0), ("left_hand", 6.5)):
+        times = [t for t, _ in seen[link]]
+        assert {state for _, state in seen[link]} == {"Track"}
+        assert times[0] == pytest.approx(t_j - 1.0 - prealign, abs=2 * DT + 1e-9)  # recorded after the clock moved
+        assert times[-1] < t_j - 1.0
