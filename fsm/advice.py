@@ -7,14 +7,14 @@ know before the simulator tells them.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
+from mcret.fsm.chains import polyline_length, robot_chain
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
+from mcret.motion.conventions import ARM
+from mcret.motion.references import References
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
-from mcret.states.context import References
 
 LEAN = 0.15  # [m] how much farther than its arm a standing robot reaches by bending (waist, ankles)
 MIN_DWELL = 0.3  # [s] a contact shorter than this (plus the force hand-off) is over before it is positioned
@@ -24,15 +24,12 @@ def _arm_reach(robot: RobotModel, link: str, frame_id: int) -> tuple[np.ndarray,
     """(shoulder position at the reference posture, arm length to the link's surface) of an arm link."""
     side = "right" if link.startswith("right") or link.startswith("r_") else (
         "left" if link.startswith("left") or link.startswith("l_") else None)
-    skeleton = robot.module.skeleton
-    roles = [f"{side}_{j}" for j in ("shoulder", "elbow", "wrist")]
-    if side is None or not all(r in skeleton for r in roles):
+    if side is None:
         return None
-    state = RobotState(robot)
-    points = [state.frame_pose(robot.frame_id(skeleton[r])).translation for r in roles]
-    points.append(state.frame_pose(frame_id).translation)
-    length = float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
-    return points[0].copy(), length
+    points = robot_chain(robot, [f"{side}_{j}" for j in ARM], frame_id)
+    if points is None:
+        return None
+    return points[0], polyline_length(points)
 
 
 def warnings(loaded: LoadedScenario, robot: RobotModel, references: References | None = None) -> list[str]:

@@ -25,6 +25,18 @@ def polyline_length(points: list[np.ndarray]) -> float:
     return float(sum(np.linalg.norm(b - a) for a, b in itertools.pairwise(points)))
 
 
+def robot_chain(robot: RobotModel, roles: list[str], frame_id: int,
+                state: RobotState | None = None) -> list[np.ndarray] | None:
+    """World positions [m] of the robot frames at the skeleton ``roles`` and of the frame ``frame_id`` at its
+    end, at ``state`` (default the reference posture); None when the robot module lacks one of the roles."""
+    skeleton = robot.module.skeleton
+    if not all(r in skeleton for r in roles):
+        return None
+    state = state if state is not None else RobotState(robot)
+    return [state.frame_pose(robot.frame_id(f)).translation.copy() for f in [skeleton[r] for r in roles]] + [
+        state.frame_pose(frame_id).translation.copy()]
+
+
 def _roles_up_to(motion: Motion, limb: str, side: str, segment: str) -> list[str] | None:
     """The human segments of a limb's joints from its root down to the one ``segment`` hangs on."""
     roles = [f"{side}_{j}" for j in (ARM if limb == "arm" else LEG)]
@@ -66,7 +78,6 @@ def limb_chains(motion: Motion, points: dict[str, SegmentPoint], targets: dict[s
         s_body: scale of the torso's motion.
     """
     state = RobotState(robot)
-    skeleton = robot.module.skeleton
     chains: dict[str, Chain] = {}
     for track, point in points.items():
         chains[track] = Chain(None, None, s_body, s_body)
@@ -75,12 +86,11 @@ def limb_chains(motion: Motion, points: dict[str, SegmentPoint], targets: dict[s
             continue
         kind, side = limb
         roles = _roles_up_to(motion, kind, side, point.segment)
-        if roles is None or not all(r in skeleton for r in roles):
+        frames = robot_chain(robot, roles, targets[track], state) if roles is not None else None
+        if roles is None or frames is None:
             continue
         human = [motion.positions[0, motion.index(find_role(motion.segments, r) or "")] for r in roles]
         human.append(point_trajectory(motion, point)[0])
-        frames = [state.frame_pose(robot.frame_id(skeleton[r])).translation.copy() for r in roles]
-        frames.append(state.frame_pose(targets[track]).translation.copy())
         h, r = polyline_length(human), polyline_length(frames)
         if h < 1e-3 or r < 1e-3:
             continue

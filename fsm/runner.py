@@ -107,9 +107,7 @@ def grounded_configuration(ctrl: Controller, q: np.ndarray) -> np.ndarray:
     for name in ctx.E1:
         link = ctx.links[name]
         surface = ctx.surface(link.contact or "")
-        pose = ctx.state.frame_pose(link.frame_id)
-        corners = (pose.rotation @ link.surface.corners.T).T + pose.translation
-        gaps.append(min(surface.height_of(c) for c in corners))
+        gaps.append(min(surface.height_of(c) for c in link.world_corners(ctx.state)))
     out = q.copy()
     out[2] -= min(gaps) - 0.0005  # half a millimetre above, so the first contact is a gentle one
     return out
@@ -244,9 +242,11 @@ class Runner:
         return problems
 
     def _record_conditions(self, problems: list[Condition]) -> None:
-        """Keep the first occurrence of every kind of failure condition."""
+        """Keep the first occurrence of every kind of failure condition (a state's verdict that repeats a
+        condition already recorded, such as the fall that aborted the machine, is not recorded twice)."""
+        seen = {c["message"] for c in self.conditions.values()}
         for c in problems:
-            if c.key not in self.conditions:
+            if c.key not in self.conditions and c.message not in seen:
                 self.conditions[c.key] = {"condition": c.condition, "message": c.message,
                                           "control_time_s": round(self.ctx.control_time, 4)}
 

@@ -336,7 +336,7 @@ class ReleaseSpec(Strict):
         timeout: the run fails if the CoM is not there this long after t_j [s].
     """
 
-    com_margin: float = Field(0.03, ge=0, description="CoM distance inside the remaining support [m]")
+    com_margin: float = Field(0.05, ge=0, description="CoM distance inside the remaining support [m]")
     com_speed: float = Field(0.05, gt=0, description="CoM ground speed below which it counts as settled [m/s]")
     timeout: float = Field(3.0, gt=0, description="the run fails if the CoM is not there in time [s]")
 

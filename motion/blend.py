@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcret.states.context import References
+from mcret.motion.references import References
 
 
 def fade(tau: float) -> tuple[float, float, float]:

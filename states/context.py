@@ -3,28 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 import pinocchio as pin
 
 from mcret.fsm.scenario import InitSpec
+from mcret.motion.references import References
 from mcret.robots.model import RobotModel, Surface
 from mcret.robots.state import RobotState
 from mcret.scene import Scene, SceneSurface
 from mcret.tasks.collision import CollisionAvoidance
 from mcret.tasks.stack import TaskStack
 from mcret.tasks.support import polygon_centroid, support_polygon
-
-
-class References(Protocol):
-    """Link references in the robot's world: ``sample(track, t) -> (position, velocity, acceleration)``."""
-
-    end: float
-
-    def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Reference of a track at time t [m, m/s, m/s²]."""
-        ...
 
 
 @dataclass
@@ -47,6 +37,11 @@ class LinkRuntime:
     bodies: list[str]
     track: str | None
     contact: str | None = None
+
+    def world_corners(self, state: RobotState) -> np.ndarray:
+        """(k, 3) world positions [m] of the link's contact-surface corners at ``state``."""
+        pose = state.frame_pose(self.frame_id)
+        return (pose.rotation @ self.surface.corners.T).T + pose.translation
 
 
 @dataclass
@@ -91,7 +86,7 @@ class StabilizeParams:
 class ReleaseParams:
     """Balance before a release (see the scenario's ``release`` block)."""
 
-    com_margin: float = 0.03
+    com_margin: float = 0.05
     com_speed: float = 0.05
     timeout: float = 3.0
 
