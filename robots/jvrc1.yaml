@@ -154,3 +154,9 @@ torque_limits:
 # PyBullet gives every link without <inertial> 1 kg (77.4 kg instead of 62.4 kg): such links get this mass.
 pybullet:
   missing_inertial_mass: 1.0e-6
+
+# The deceleration [rad/s²] every joint keeps in reserve to stop before its position limit. Not from the model:
+# a choice well inside what the 100-300 N.m limits above give the lightest (wrist, 20 x 0.01 kg.m2 = 0.2 N.m)
+# and the heaviest chains (hip pitch under the whole upper body, about 20 x 6 kg.m2 = 120 N.m); at 20 rad/s²
+# a joint at 3 rad/s starts braking 0.23 rad before its limit.
+limit_deceleration: 20.0
