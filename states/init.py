@@ -5,24 +5,20 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
-import pinocchio as pin
 
 from mcret.robots.state import RobotState
 from mcret.states.balance import enter_dynamic_mode
 from mcret.states.base import State
 from mcret.states.context import Context
 from mcret.tasks.link import ContactNormalTask, PositionTask
-from mcret.tasks.support import polygon_centroid, signed_margin, support_polygon
-from mcret.tasks.whole_body import CoMTask, PostureTask
+from mcret.tasks.whole_body import PostureTask
 
 
 class Init(State):
     """Initialise the robot posture while it hangs on the lifter, then put it on the ground.
 
     Phases: ``lifter`` (kinematic QP 12 with every link of interest relative to the base, contact
-    orientation tasks for E1, the CoM ground projection kept ``release.com_margin`` inside the support of
-    the E1 surfaces at their places (a posture that leans out of its support falls when it is put down),
-    low-weight half-sitting posture; until every link error is below the
+    orientation tasks for E1, low-weight half-sitting posture; until every link error is below the
     tolerance, or the posture has stopped converging: a reference out of reach is reported, not a
     failure), ``down`` (the runner puts the robot on the ground and the controller switches to dynamic
     mode with C ← E1), ``settle`` (standing for a short time before tracking starts, the free links held
@@ -38,8 +34,6 @@ class Init(State):
         self.elapsed = 0.0
         self.settled = 0.0
         self._history: deque[np.ndarray] = deque()
-        self.com_task: CoMTask | None = None
-        self.support = np.zeros((0, 2))
 
     def start(self, ctx: Context) -> None:
         """Set up QP (12) on the fixed base."""
@@ -69,35 +63,9 @@ class Init(State):
                 self.add_task(ctx, ContactNormalTask(f"{name}/init_normal", link.frame_id,
                                                      ctx.surface(link.contact).normal, stiffness=gn.stiffness,
                                                      weight=gn.weight))
-        self.com_task = None
-        corners = [link.world_corners(half_sitting) for link in ctx.links.values() if link.contact is not None]
-        if corners:  # the E1 surfaces where Init puts them, seen from the base on the lifter
-            lifter = pin.XYZQUATToSE3(ctx.state.q[:7]) * ctx.nominal_base.inverse()
-            self.support = support_polygon(np.array([lifter.act(p) for p in np.vstack(corners)]))
-            self.com_task = CoMTask("init/com", axes="xy", stiffness=g.stiffness, damping=g.damping,
-                                    weight=g.weight)
-            self._aim_com(ctx)
-            self.add_task(ctx, self.com_task)
         gp = ctx.gains.init_posture
         self.add_task(ctx, PostureTask("init/posture", ctx.robot.nv, ctx.robot.half_sitting(),
                                        stiffness=gp.stiffness, weight=gp.weight))
-
-    def _aim_com(self, ctx: Context) -> None:
-        """Keep the CoM ground projection ``release.com_margin`` inside the support it will be put down on: no
-        pull while it is (weight 0), else towards the nearest point at that margin on the way to the centre."""
-        assert self.com_task is not None
-        com = ctx.state.com[:2]
-        margin = ctx.release.com_margin
-        if signed_margin(com, self.support) >= margin:
-            self.com_task.weight = 0.0
-            return
-        centre = polygon_centroid(self.support)
-        lo, hi = 0.0, 1.0  # the fraction of the way to the centre where the margin is reached (bisection)
-        for _ in range(20):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if signed_margin(com + mid * (centre - com), self.support) >= margin else (mid, hi)
-        self.com_task.weight = ctx.gains.init.weight
-        self.com_task.set_target(com + hi * (centre - com))
 
     def errors(self, ctx: Context) -> dict[str, float]:
         """Position error [m] of every link task."""
@@ -119,8 +87,6 @@ class Init(State):
         """Advance the initialisation; output ``initialized`` when standing and settled."""
         self.elapsed += ctx.dt
         if self.phase == "lifter":
-            if self.com_task is not None:
-                self._aim_com(ctx)
             if self._lifter_done(ctx):
                 self.phase = "down"
                 ctx.lower_request = True  # the runner puts the robot down before the next tick
@@ -129,7 +95,6 @@ class Init(State):
             # the robot is on the ground: switch to the dynamic QP (13) with C ← E1, the free links held
             super().teardown(ctx)
             self.link_tasks = {}
-            self.com_task = None
             ctx.on_lifter = False
             enter_dynamic_mode(ctx)
             g = ctx.gains.init

@@ -59,28 +59,3 @@ def test_init_puts_the_robot_down_when_a_reference_is_out_of_reach(tmp_path: Pat
     gap = np.linalg.norm(log["link_pos"][first:first + 3] - log["link_ref"][first:first + 3], axis=2)
     assert gap.max() < 0.005
 
-
-def test_init_puts_the_robot_down_with_its_com_over_the_middle_of_its_feet(tmp_path: Path) -> None:
-    """Both hands' first references are far behind the back and to the right (a person leaning back): on the
-    lifter the arms swing back and would move the CoM towards the heels, so Init keeps the CoM ground
-    projection over the centre of the feet, and the robot is put down balanced with a wide margin."""
-    from mcret.robots import RobotState, load_robot
-    from mcret.tasks.contact import Contact
-    from mcret.tasks.support import signed_margin, support_polygon
-
-    data = scenario_dict([], end=1.0, init={"start": "half_sitting", "settle": 0.0, "lift": 0.0, "timeout": 8.0})
-    data["motion"]["links"]["right_hand"] = [{"t": 0.0, "xyz": [-0.35, -0.35, 0.95]}]
-    data["motion"]["links"]["left_hand"] = [{"t": 0.0, "xyz": [-0.35, 0.05, 0.95]}]
-    main(["run", str(write(tmp_path, data)), "--out", str(tmp_path / "run"), "--quiet"])
-    log = np.load(tmp_path / "run" / "log.npz")
-    k = int(np.flatnonzero(log["on_lifter"] == 1)[-1])
-    robot = load_robot("jvrc1")
-    state = RobotState(robot)
-    state.update(log["q"][k], np.zeros(robot.nv))
-    feet = support_polygon(np.vstack([Contact(s, robot.surface(s)).world_corners(state)
-                                      for s in ("RightSole", "LeftSole")]))
-    start = RobotState(robot)
-    arms_moved = max(np.linalg.norm(log["link_pos"][k, i] - start.frame_pose(robot.surface(s).frame_id).translation)
-                     for i, s in ((2, "RightHand"), (3, "LeftHand")))
-    assert arms_moved > 0.2  # the hands really went back
-    assert signed_margin(state.com[:2], feet) > 0.05 - 0.003
