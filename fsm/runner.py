@@ -107,7 +107,7 @@ def grounded_configuration(ctrl: Controller, q: np.ndarray) -> np.ndarray:
     for name in ctx.E1:
         link = ctx.links[name]
         surface = ctx.surface(link.contact or "")
-        gaps.append(min(surface.height_of(c) for c in link.world_corners(ctx.state)))
+        gaps.append(min(surface.height_of(c) for c in link.surface.world_corners(ctx.state.frame_pose(link.frame_id))))
     out = q.copy()
     out[2] -= min(gaps) - 0.0005  # half a millimetre above, so the first contact is a gentle one
     return out

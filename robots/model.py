@@ -32,6 +32,10 @@ class Surface:
     size: tuple[float, float]
     corners: np.ndarray
 
+    def world_corners(self, pose: pin.SE3) -> np.ndarray:
+        """(4, 3) corner positions in the world [m] with the surface frame at ``pose``."""
+        return (pose.rotation @ self.corners.T).T + pose.translation
+
 
 def _surface_placement(spec: SurfaceSpec) -> pin.SE3:
     z = np.asarray(spec.normal, dtype=float)

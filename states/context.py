@@ -38,11 +38,6 @@ class LinkRuntime:
     track: str | None
     contact: str | None = None
 
-    def world_corners(self, state: RobotState) -> np.ndarray:
-        """(k, 3) world positions [m] of the link's contact-surface corners at ``state``."""
-        pose = state.frame_pose(self.frame_id)
-        return (pose.rotation @ self.surface.corners.T).T + pose.translation
-
 
 @dataclass
 class ContactEvent:

@@ -58,8 +58,3 @@ class Track(TrackingState):
                                              ctx.surface(event.surface).normal, stiffness=gn.stiffness,
                                              weight=gn.weight)
         self.add_task(ctx, self.prealigning)
-
-    def teardown(self, ctx: Context) -> None:
-        """Remove the trackers and the pre-alignment task."""
-        super().teardown(ctx)
-        self.prealigning = None

@@ -78,5 +78,4 @@ class Contact:
 
     def world_corners(self, state: RobotState) -> np.ndarray:
         """(4, 3) corner positions in the world [m]."""
-        pose = state.frame_pose(self.frame_id)
-        return (pose.rotation @ self.surface.corners.T).T + pose.translation
+        return self.surface.world_corners(state.frame_pose(self.frame_id))
