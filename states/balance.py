@@ -32,10 +32,12 @@ def enter_dynamic_mode(ctx: Context) -> None:
     com.target = ctx.state.com.copy()
     stack.add_task(com)
     stack.add_task(PostureTask(PREFIX + "posture", ctx.robot.nv, ctx.robot.half_sitting(),
-                               stiffness=g.posture.stiffness, weight=g.posture.weight))
+                               stiffness=g.posture.stiffness, damping=g.posture.damping,
+                               weight=g.posture.weight))
     if g.base_orientation is not None:
         base = OrientationTask(PREFIX + "base_orientation", ctx.robot.base_frame_id,
-                               stiffness=g.base_orientation.stiffness, weight=g.base_orientation.weight)
+                               stiffness=g.base_orientation.stiffness, damping=g.base_orientation.damping,
+                               weight=g.base_orientation.weight)
         base.set_target(ctx.nominal_base.rotation)
         stack.add_task(base)
     update_com_target(ctx)

@@ -65,7 +65,7 @@ class Init(State):
                                                      weight=gn.weight))
         gp = ctx.gains.init_posture
         self.add_task(ctx, PostureTask("init/posture", ctx.robot.nv, ctx.robot.half_sitting(),
-                                       stiffness=gp.stiffness, weight=gp.weight))
+                                       stiffness=gp.stiffness, damping=gp.damping, weight=gp.weight))
 
     def errors(self, ctx: Context) -> dict[str, float]:
         """Position error [m] of every link task."""

@@ -243,3 +243,30 @@ def test_the_next_contact_link_turns_to_its_surface_from_t_j_minus_t_eps_minus_p
         assert {state for _, state in seen[link]} == {"Track"}
         assert times[0] == pytest.approx(t_j - 1.0 - prealign, abs=2 * DT + 1e-9)  # recorded after the clock moved
         assert times[-1] < t_j - 1.0
+
+
+def test_every_declared_gain_reaches_its_task(tmp_path):
+    """Stiffness, damping and weight of the posture, Init posture and base-orientation gains are the tasks'."""
+    gains = {"posture": {"stiffness": 2.0, "damping": 7.0, "weight": 3.0},
+             "init_posture": {"stiffness": 4.0, "damping": 1.5, "weight": 2.0},
+             "base_orientation": {"stiffness": 9.0, "damping": 0.5, "weight": 50.0}}
+    loaded = load_scenario(write(tmp_path, scenario_dict([], end=1.0, gains=gains)))
+    ctrl = build_controller(loaded, load_robot("jvrc1"))
+    ctx, machine = ctrl.ctx, ctrl.machine
+    seen: dict[str, object] = {}
+    for _ in range(int(30 / DT)):
+        machine.tick()
+        ctx.lower_request = False
+        for name in ("init/posture", "balance/posture", "balance/base_orientation"):
+            if name in ctx.stack.tasks:
+                seen.setdefault(name, ctx.stack.tasks[name])
+        if len(seen) == 3 or machine.finished:
+            break
+    expected = {"init/posture": gains["init_posture"], "balance/posture": gains["posture"],
+                "balance/base_orientation": gains["base_orientation"]}
+    assert set(seen) == set(expected)
+    for name, g in expected.items():
+        task = seen[name]
+        assert task.stiffness == pytest.approx(g["stiffness"]), name
+        assert task.damping == pytest.approx(g["damping"]), name
+        assert task.weight == pytest.approx(g["weight"]), name
