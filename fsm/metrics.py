@@ -22,7 +22,7 @@ import numpy as np
 
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
-from mcret.tasks.support import signed_margin, support_polygon
+from mcret.tasks.support import contact_support_polygon, signed_margin
 
 
 def timing_stats(values: np.ndarray | list[float]) -> dict[str, float]:
@@ -53,13 +53,9 @@ def support_margins(robot: RobotModel, surfaces: list[str], q: np.ndarray, in_co
         if not active:
             continue
         state.update(q[k], zero)
-        corners = []
-        for name in active:
-            surface = robot.surface(name)
-            pose = state.frame_pose(surface.frame_id)
-            corners.append((pose.rotation @ surface.corners.T).T + pose.translation)
+        placed = [(robot.surface(name), state.frame_pose(robot.surface(name).frame_id)) for name in active]
         try:
-            out[k] = signed_margin(com[k], support_polygon(np.vstack(corners)))
+            out[k] = signed_margin(com[k], contact_support_polygon(placed))
         except ValueError:  # degenerate polygon
             continue
     return out

@@ -14,7 +14,7 @@ from mcret.robots.state import RobotState
 from mcret.scene import Scene, SceneSurface
 from mcret.tasks.collision import CollisionAvoidance
 from mcret.tasks.stack import TaskStack
-from mcret.tasks.support import polygon_centroid, support_polygon
+from mcret.tasks.support import contact_support_polygon, polygon_centroid
 
 
 @dataclass
@@ -174,11 +174,12 @@ class Context:
         return self.references.sample(track, t)
 
     def support_hull(self, exclude: str | None = None) -> np.ndarray:
-        """Counter-clockwise vertices (k, 2) of the hull of the ground projections of the active contacts'
-        corners (releasing contacts and ``exclude`` left out)."""
-        corners = [c.world_corners(self.state) for c in self.stack.contacts.values()
-                   if not c.releasing and c.name != exclude]
-        return support_polygon(np.vstack(corners))
+        """Counter-clockwise vertices (k, 2) of the hull of the ground projections of the weight-bearing active
+        contacts' corners (releasing contacts and ``exclude`` left out; see
+        :func:`~mcret.tasks.support.contact_support_polygon`)."""
+        return contact_support_polygon((c.surface, self.state.frame_pose(c.frame_id))
+                                       for c in self.stack.contacts.values()
+                                       if not c.releasing and c.name != exclude)
 
     def support_center(self, exclude: str | None = None) -> np.ndarray:
         """h[E1]: centre (2,) of :meth:`support_hull` [m]."""

@@ -2,8 +2,17 @@
 
 from __future__ import annotations
 
+import math
+from collections.abc import Iterable
+
 import numpy as np
+import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
+
+from mcret.robots.model import Surface
+
+WEIGHT_BEARING_COS = math.cos(math.radians(45.0))
+"""A contact carries the robot's weight when its surface faces down within 45° of the vertical."""
 
 
 def support_polygon(points: np.ndarray) -> np.ndarray:
@@ -14,6 +23,21 @@ def support_polygon(points: np.ndarray) -> np.ndarray:
     except QhullError as exc:
         raise ValueError(f"the contact points do not span an area: {exc}") from None
     return xy[hull.vertices]
+
+
+def weight_bearing(pose: pin.SE3) -> bool:
+    """Whether a robot contact surface at ``pose`` (z axis: its outward normal) rests on something within 45°
+    of horizontal, so that its corners bound the region the CoM may stand over; a hand flat on a wall does
+    not (it can push the robot, not hold it up)."""
+    return -float(pose.rotation[2, 2]) >= WEIGHT_BEARING_COS
+
+
+def contact_support_polygon(contacts: Iterable[tuple[Surface, pin.SE3]]) -> np.ndarray:
+    """Support polygon (k, 2) of contact surfaces at their world poses: the hull of the weight-bearing ones'
+    corners (of all of them if none bears weight)."""
+    placed = list(contacts)
+    bearing = [(s, pose) for s, pose in placed if weight_bearing(pose)] or placed
+    return support_polygon(np.vstack([s.world_corners(pose) for s, pose in bearing]))
 
 
 def polygon_centroid(vertices: np.ndarray) -> np.ndarray:

@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from mcret.fsm.metrics import compute_metrics, metrics_table, support_margins
 from mcret.robots import RobotModel, RobotState
+from mcret.tasks.support import contact_support_polygon, weight_bearing
 
 DT = 0.005
 
@@ -78,3 +80,30 @@ def test_support_margin_against_the_feet_rectangle(robot: RobotModel) -> None:
     assert margins[2] == pytest.approx(-0.03, abs=1e-9)
     none = support_margins(robot, ["RightSole", "LeftSole"], q[:1], np.zeros((1, 2), dtype=bool), points[:1])
     assert np.isnan(none[0])
+
+
+def _facing(normal: np.ndarray, position: np.ndarray) -> pin.SE3:
+    """A surface pose whose outward normal (z axis) is ``normal``."""
+    z = normal / np.linalg.norm(normal)
+    x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross(z, [1.0, 0.0, 0.0])
+    x /= np.linalg.norm(x)
+    return pin.SE3(np.column_stack([x, np.cross(z, x), z]), position)
+
+
+def test_only_weight_bearing_contacts_bound_the_support(robot: RobotModel) -> None:
+    """A hand flat on a wall (its surface facing sideways) leaves the feet's polygon as it is; a hand on a
+    table (facing down) extends it; the limit is a surface tilted 45° from facing down."""
+    state = RobotState(robot)
+    feet = [(robot.surface(n), state.frame_pose(robot.surface(n).frame_id)) for n in ("RightSole", "LeftSole")]
+    hand = robot.surface("LeftHand")
+    alone = contact_support_polygon(feet)
+    on_wall = contact_support_polygon([*feet, (hand, _facing(np.array([0.0, 1.0, 0.0]), np.array([0.2, 0.6, 1.1])))])
+    np.testing.assert_allclose(np.sort(on_wall, axis=0), np.sort(alone, axis=0))
+    on_table = contact_support_polygon([*feet, (hand, _facing(np.array([0.0, 0.0, -1.0]),
+                                                             np.array([0.45, 0.2, 0.8])))])
+    assert on_table[:, 0].max() == pytest.approx(0.45 + max(hand.size) / 2, abs=max(hand.size) / 2)
+    assert on_table[:, 0].max() > alone[:, 0].max() + 0.2
+    for tilt, bears in ((40.0, True), (50.0, False)):
+        a = np.radians(tilt)
+        n = np.array([0.0, np.sin(a), -np.cos(a)])
+        assert weight_bearing(_facing(n, np.zeros(3))) is bears
