@@ -16,12 +16,13 @@ class Stabilize(TrackingState):
 
     The link goes to x_surf, the projection of its human reference at t_j onto the surface along the
     surface normal, with the contact-normal task φ → 1; the other free links keep tracking. While the
-    link is still far from parallel to the surface it aims ``approach`` metres above x_surf (down to 0
-    as the normal angle closes from 20° to the completion angle), so no corner is driven into the
-    surface before the link is turned; once turned and above x_surf it descends, aiming ``press`` below
-    the surface. The clock stops at t_j until the contact is positioned (distance and normal angle below
-    the completion thresholds, the link touching the surface); then the output ``positioned`` lets the
-    machine add the contact (E2 → E1).
+    link is still far from parallel to the surface it aims ``approach`` metres above x_surf (down to 0.3
+    ``approach`` as the normal angle closes from 20° to the completion angle), so no corner is driven into
+    the surface before the link is turned; once turned and within half the completion distance of x_surf
+    it descends, aiming ``press`` below the surface, and hovers again to re-centre if it slides out of
+    the completion distance on the way down. The clock stops at t_j until the contact is positioned
+    (distance and normal angle below the completion thresholds, the link touching the surface); then the
+    output ``positioned`` lets the machine add the contact (E2 → E1).
     """
 
     name = "Stabilize"
@@ -33,6 +34,7 @@ class Stabilize(TrackingState):
         self.waited = 0.0
         self.approach = 0.03
         self.descending = False
+        self.pair_disabled = False
         self.normal = np.zeros(3)
         self.position_task: PositionTask | None = None
         self.normal_task: ContactNormalTask | None = None
@@ -56,6 +58,7 @@ class Stabilize(TrackingState):
                                              stiffness=gn.stiffness, weight=gn.weight)
         self.add_task(ctx, self.normal_task)
         self.descending = False  # the damper with the surface's body is switched off once aligned
+        self.pair_disabled = False
         ctx.stabilizing = event.link
         self.waited = 0.0
         self.start_tracking(ctx, skip=(event.link,))
@@ -96,10 +99,17 @@ class Stabilize(TrackingState):
         here = ctx.state.frame_pose(self.position_task.frame_id).translation
         offset = here - self.target
         in_plane = float(np.linalg.norm(offset - self.normal * (offset @ self.normal)))
-        if not self.descending and angle_now <= aligned and in_plane <= ctx.stabilize.distance:
-            # turned and above x_surf: go straight down (once touching, friction would stop any sliding)
+        if self.descending and in_plane > ctx.stabilize.distance:
+            # slid off x_surf on the way down (a corner touched first and friction dragged it): hover above
+            # x_surf again and re-centre; the damper pair stays off, the link may already be touching
+            self.descending = False
+        if not self.descending and angle_now <= aligned and in_plane <= 0.5 * ctx.stabilize.distance:
+            # turned and above x_surf, with half the tolerance left for sliding on the way down: go straight
+            # down (once touching, friction would stop any sliding)
             self.descending = True
-            ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
+            if not self.pair_disabled:
+                ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
+                self.pair_disabled = True
         if self.descending:  # aim a little below the surface: the link reaches it at a small speed; once
             # on it, at the surface itself (without a simulator nothing stops a pressing link, and pressing one
             # end of the surface in tilts it)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -112,11 +113,17 @@ class OrientationTask(Task):
 
 
 class ContactNormalTask(Task):
-    """Contact orientation task φ = ⟨ν_link | −ν_env⟩ → 1 (eqs. 11 and 17), one dimension.
+    """Contact orientation: turn a robot surface to face an environment surface (eqs. 11 and 17), two dimensions.
 
     ν_link is the surface frame's z axis (out of the robot) and ν_env the environment surface's outward
-    normal, so φ = 1 when the two surfaces face each other. The paper writes the same quantity with the
-    environment normal pointing into the environment.
+    normal; the surfaces face each other when ν_link = m = −ν_env, i.e. φ = ⟨ν_link | m⟩ = 1 (the paper's
+    φ, see :meth:`value`). The task is the paper's φ → 1 written as the rotation that takes ν_link onto
+    m: error e = T θ a, with θ the angle between ν_link and m, a = ν_link × m / |ν_link × m| the axis
+    that turns one onto the other and T (2, 3) an orthonormal basis of the plane normal to m. Its
+    velocity is T ω (the frame's angular velocity; the turn about m leaves the normals as they are).
+    Unlike the scalar 1 − φ ≈ θ²/2, whose Jacobian vanishes with sin θ, this error is linear in θ with a
+    Jacobian of full rank at alignment, so the last degrees converge at the task's own gains instead of
+    stalling against the posture task (docs/robustness.md).
 
     Args:
         frame_id: the robot surface frame.
@@ -124,43 +131,37 @@ class ContactNormalTask(Task):
     """
 
     def __init__(self, name: str, frame_id: int, env_normal: np.ndarray | list[float], **kw: Any) -> None:
-        super().__init__(name, 1, **kw)
+        super().__init__(name, 2, **kw)
         self.frame_id = frame_id
         self.set_normal(env_normal)
-        self.target = np.ones(1)
 
     def set_normal(self, env_normal: np.ndarray | list[float]) -> None:
         """Set the environment surface's outward normal (normalised here)."""
         n = np.asarray(env_normal, dtype=float)
         self.m = -n / np.linalg.norm(n)
+        helper = np.eye(3)[int(np.argmin(np.abs(self.m)))]
+        t1 = cross(self.m, helper)
+        t1 /= np.linalg.norm(t1)
+        self.tangent = np.vstack([t1, cross(self.m, t1)])
 
     def value(self, state: RobotState) -> np.ndarray:
-        """φ in [−1, 1]."""
+        """φ in [−1, 1] (1: the surfaces face each other)."""
         return np.array([state.frame_pose(self.frame_id).rotation[:, 2] @ self.m])
 
     def compute_error(self, state: RobotState) -> np.ndarray:
-        return self.target - self.value(state)
+        n = state.frame_pose(self.frame_id).rotation[:, 2]
+        axis = cross(n, self.m)
+        s = float(np.linalg.norm(axis))
+        theta = math.atan2(s, float(n @ self.m))
+        if s < 1e-12:  # aligned (θ = 0), or facing away (θ = π: any axis in the tangent plane turns it)
+            return np.array([theta, 0.0])
+        return self.tangent @ axis * (theta / s)
 
     def compute_jacobian(self, state: RobotState) -> np.ndarray:
-        n = state.frame_pose(self.frame_id).rotation[:, 2]
-        return (cross(n, self.m) @ state.frame_jacobian(self.frame_id)[3:])[None, :]
+        return self.tangent @ state.frame_jacobian(self.frame_id)[3:]
 
     def compute_velocity(self, state: RobotState) -> np.ndarray:
-        n = state.frame_pose(self.frame_id).rotation[:, 2]
-        return np.array([cross(n, self.m) @ state.frame_velocity(self.frame_id)[3:]])  # φ̇ = (n × m)·ω
+        return self.tangent @ state.frame_velocity(self.frame_id)[3:]
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
-        n = state.frame_pose(self.frame_id).rotation[:, 2]
-        w = state.frame_velocity(self.frame_id)[3:]
-        alpha = state.frame_drift(self.frame_id)[3:]
-        return np.array([cross(n, self.m) @ alpha + cross(w, cross(w, n)) @ self.m])
-
-    def least_squares(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
-        """The base-class row with n × m and the frame terms computed once."""
-        fid = self.frame_id
-        n = state.frame_pose(fid).rotation[:, 2]
-        c = cross(n, self.m)
-        w = state.frame_velocity(fid)[3:]
-        drift = c @ state.frame_drift(fid)[3:] + cross(w, cross(w, n)) @ self.m
-        return self.weighted_rows((c @ state.frame_jacobian(fid)[3:])[None, :], self.target - n @ self.m,
-                                  np.array([c @ w]), np.array([drift]))
+        return self.tangent @ state.frame_drift(self.frame_id)[3:]

@@ -47,7 +47,7 @@ def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], n
         (pos_base, lambda t, s: t.value(s), False),
         (pos_foot, lambda t, s: t.value(s), False),
         (ori, lambda t, s: s.frame_pose(t.frame_id).rotation, True),
-        (normal, lambda t, s: t.value(s), False),
+        (normal, lambda t, s: s.frame_pose(t.frame_id).rotation, True),  # J q̇ = T ω: compared in the tangent
         (com_xy, lambda t, s: s.com[:2].copy(), False),
         (com_xyz, lambda t, s: s.com.copy(), False),
         (posture, lambda t, s: s.q[7:].copy(), False),
@@ -64,6 +64,8 @@ def test_jacobian_matches_finite_differences(robot: RobotModel, seed: int, rando
         for _ in range(6):
             direction = rng.standard_normal(robot.nv)
             fd = _fd_derivative(robot, state, direction, lambda s, t=task, f=value: f(t, s), lie)
+            if isinstance(task, ContactNormalTask):
+                fd = task.tangent @ fd
             np.testing.assert_allclose(J @ direction, fd, atol=1e-6, rtol=1e-5, err_msg=task.name)
         np.testing.assert_allclose(task.compute_velocity(state), J @ state.v, atol=1e-9, err_msg=task.name)
 
@@ -89,6 +91,10 @@ def test_errors_point_toward_the_target(robot: RobotModel, rng: np.random.Genera
             task.set_target(pin.exp3(np.array([0.02, 0.01, -0.03])) @ state.frame_pose(task.frame_id).rotation)
         elif isinstance(task, CoMTask):
             task.set_target(state.com + 0.01)
+        elif isinstance(task, ContactNormalTask):  # a surface normal 0.3 rad from the frame's z axis
+            z = state.frame_pose(task.frame_id).rotation[:, 2]
+            axis = np.cross(z, [0.0, 0.0, 1.0])
+            task.set_normal(-(pin.exp3(0.3 * axis / np.linalg.norm(axis)) @ z))
         elif isinstance(task, PostureTask):
             task.set_target(state.q[7:] + 0.01)
         e0 = task.compute_error(state)
@@ -138,3 +144,24 @@ def test_stack_cost_is_the_sum_of_the_task_costs(robot: RobotModel, random_state
     problem = stack.build(state)
     np.testing.assert_allclose(problem.H, H_ref, atol=1e-8, rtol=1e-10)
     np.testing.assert_allclose(problem.g, g_ref, atol=1e-8, rtol=1e-10)
+
+
+def test_contact_normal_error_is_the_angle_between_the_surfaces(robot: RobotModel, rng: np.random.Generator,
+                                                               random_state) -> None:
+    """|e| = θ = acos φ for any angle, e lies along the turn ν_link → m, and the Jacobian keeps full rank
+    at alignment (the scalar 1 − φ has a vanishing one there)."""
+    state = random_state(robot, rng, speed=0.0)
+    frame = robot.surface("RightHand").frame_id
+    z = state.frame_pose(frame).rotation[:, 2]
+    for angle in (0.0, 0.01, 0.5, 1.5, 2.5, 3.1):
+        axis = np.cross(z, rng.standard_normal(3))
+        axis /= np.linalg.norm(axis)
+        m = pin.exp3(angle * axis) @ z  # m turned `angle` away from ν_link
+        task = ContactNormalTask("n", frame, env_normal=-m)
+        e = task.compute_error(state)
+        assert task.value(state)[0] == pytest.approx(np.cos(angle), abs=1e-12)
+        assert np.linalg.norm(e) == pytest.approx(angle, abs=1e-9)
+        if angle > 0:  # the rotation about T^T e takes ν_link onto m
+            turn = task.tangent.T @ e
+            np.testing.assert_allclose(pin.exp3(turn) @ z, m, atol=1e-9)
+        assert np.linalg.matrix_rank(task.compute_jacobian(state)) == 2
