@@ -248,10 +248,11 @@ class HumanReferences:
         return list(self.tracks)
 
     def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(position, velocity, acceleration) of a track at time t [s], robot world (held outside)."""
+        """(position, velocity, acceleration) of a track at time t [s], robot world (held outside; at the
+        first frame itself, the recording's own velocity and acceleration)."""
         p, v, a = self.tracks[name]
         times = self.times
-        if t <= times[0]:
+        if t < times[0]:
             return p[0].copy(), np.zeros(3), np.zeros(3)
         if t >= times[-1]:
             return p[-1].copy(), np.zeros(3), np.zeros(3)

@@ -131,19 +131,22 @@ def test_roles_resolve_the_shoulder_name_clash() -> None:
 
 
 class _Line:
-    """A reference moving along x at 0.2 m/s from (0.3, −0.2, 0.8)."""
+    """A reference accelerating along x from (0.3, −0.2, 0.8) at 0.2 m/s, 0.5 m/s², turning in z."""
 
     end = 5.0
 
     def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return np.array([0.3 + 0.2 * t, -0.2, 0.8]), np.array([0.2, 0.0, 0.0]), np.zeros(3)
+        return (np.array([0.3 + 0.2 * t + 0.25 * t**2, -0.2, 0.8 + 0.05 * np.sin(3 * t)]),
+                np.array([0.2 + 0.5 * t, 0.0, 0.15 * np.cos(3 * t)]), np.array([0.5, 0.0, -0.45 * np.sin(3 * t)]))
 
 
-def test_blend_starts_where_the_link_is_and_its_derivatives_are_exact() -> None:
+def test_blend_starts_where_the_link_is_at_rest_and_its_derivatives_are_exact() -> None:
+    """A recording that starts mid-movement still starts the robot's reference at the link, at rest."""
     start = np.array([0.25, -0.3, 0.7])
     refs = BlendedReferences(_Line(), {"h": start}, duration=0.8)
-    p0, v0, _a0 = refs.sample("h", 0.0)
-    assert p0 == pytest.approx(start) and v0 == pytest.approx([0.2, 0.0, 0.0])
+    p0, v0, a0 = refs.sample("h", 0.0)
+    assert p0 == pytest.approx(start) and v0 == pytest.approx(np.zeros(3), abs=1e-12)
+    assert a0 == pytest.approx(np.zeros(3), abs=1e-12)
     h = 1e-5
     for t in np.linspace(0.01, 0.79, 9):
         _p, v, a = refs.sample("h", t)
