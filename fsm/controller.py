@@ -103,7 +103,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
         links[name] = LinkRuntime(name=name, surface=surface, frame_id=surface.frame_id,
                                   bodies=[b for b in (loi.frame, *loi.contact_links)
                                           if b in robot.collision_body_names],
-                                  track=_track_name(s, name) if spec.track else None, contact=spec.contact)
+                                  track=_track_name(s, name) if spec.track else None, contact=spec.contact,
+                                  touch_bodies=tuple(b for b in loi.contact_links if b in robot.collision_body_names))
     events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in loaded.events]
     hs = robot.module.half_sitting.base
     nominal = pin.SE3(pin.rpy.rpyToMatrix(np.asarray(hs.rpy, dtype=float)), np.asarray(hs.xyz, dtype=float))

@@ -53,6 +53,7 @@ def update_com_target(ctx: Context, exclude: str | None = None) -> None:
 def add_contact(ctx: Context, link: str, surface: str) -> None:
     """E2 → E1: the link is now in contact with the surface (its damper pair with that body stays off)."""
     ctx.links[link].contact = surface
+    ctx.set_pair_enabled(link, surface, False)  # in contact: no damper between its bodies and the support
     ctx.stack.add_contact(Contact(link, ctx.links[link].surface, mu=ctx.mu))
     update_com_target(ctx)
 

@@ -25,10 +25,12 @@ class LinkRuntime:
         name: scenario name of the link.
         surface: the robot contact surface used by the link.
         frame_id: Pinocchio id of that surface frame.
-        bodies: the robot collision bodies of the link and its contact links (damper pairs with the
-            surface's body are switched off while the link is placed on it or in contact).
+        bodies: the robot collision bodies of the link and its contact links (while the link is put on a
+            surface, the damper pairs of the link's own body with the surface's body are off and those of its
+            contact links let them touch it but not go into it; in contact, all of them are off).
         track: reference track name (None: not tracked).
         contact: environment surface the link is on (E1), or None (E2).
+        touch_bodies: the contact links among ``bodies``.
     """
 
     name: str
@@ -37,6 +39,7 @@ class LinkRuntime:
     bodies: list[str]
     track: str | None
     contact: str | None = None
+    touch_bodies: tuple[str, ...] = ()
 
 
 @dataclass
@@ -186,8 +189,22 @@ class Context:
         return polygon_centroid(self.support_hull(exclude))
 
     def set_pair_enabled(self, link: str, surface: str, enabled: bool) -> None:
-        """Enable or disable the damper between a link's body and the body holding a surface."""
+        """Enable or disable the dampers between a link's bodies (its own and its contact links') and the body
+        holding a surface, at their configured distances."""
         if self.collisions is None:
             return
+        other = self.surface(surface).body
         for body in self.links[link].bodies:
-            self.collisions.set_enabled(body, self.surface(surface).body, enabled)
+            self.collisions.set_enabled(body, other, enabled)
+            self.collisions.set_touching(body, other, False)
+
+    def let_touch(self, link: str, surface: str) -> None:
+        """A link being put on a surface: its own body's damper with the surface's body is off, its contact
+        links' dampers let them touch that body but not go into it (until :meth:`set_pair_enabled`)."""
+        if self.collisions is None:
+            return
+        runtime, other = self.links[link], self.surface(surface).body
+        for body in runtime.bodies:
+            touch = body in runtime.touch_bodies
+            self.collisions.set_enabled(body, other, touch)
+            self.collisions.set_touching(body, other, touch)

@@ -30,6 +30,7 @@ class Stabilize(TrackingState):
     def __init__(self) -> None:
         super().__init__()
         self.link = ""
+        self.surface = ""
         self.target = np.zeros(3)
         self.waited = 0.0
         self.approach = 0.03
@@ -43,7 +44,7 @@ class Stabilize(TrackingState):
         """Add the positioning and normal tasks of e_j, and the trackers of the other free links."""
         event = ctx.event
         assert event is not None and event.type == "enter"
-        self.link = event.link
+        self.link, self.surface = event.link, event.surface
         link = ctx.links[event.link]
         surface = ctx.surface(event.surface)
         reference, _, _ = ctx.reference(event.link, event.t)
@@ -108,7 +109,7 @@ class Stabilize(TrackingState):
             # down (once touching, friction would stop any sliding)
             self.descending = True
             if not self.pair_disabled:
-                ctx.set_pair_enabled(event.link, event.surface, False)  # now the link is meant to touch it
+                ctx.let_touch(event.link, event.surface)  # now the link is meant to touch it
                 self.pair_disabled = True
         if self.descending:  # aim a little below the surface: the link reaches it at a small speed; once
             # on it, at the surface itself (without a simulator nothing stops a pressing link, and pressing one
@@ -135,8 +136,12 @@ class Stabilize(TrackingState):
         return None
 
     def teardown(self, ctx: Context) -> None:
-        """Remove the state's tasks; the clock runs again."""
+        """Remove the state's tasks; the clock runs again. A link that was let touch its surface and did not get
+        into contact (a skipped or failed placement) gets its dampers with that surface back."""
         super().teardown(ctx)
+        if self.pair_disabled and ctx.links[self.link].contact is None and self.surface:
+            ctx.set_pair_enabled(self.link, self.surface, True)
+        self.pair_disabled = False
         ctx.clock.paused = False
         ctx.stabilizing = None
         ctx.cancel_event = False

@@ -39,6 +39,10 @@ BROAD_PHASE_MARGIN = 0.05  # [m] a pair is evaluated exactly when its bound is w
 # The bound costs ~60 µs a tick in numpy overhead and ~0.3 µs a pair, the exact hull distance ~0.7 µs a pair
 # (measured here, docs/robustness.md): below this many pairs every pair is evaluated exactly.
 BROAD_PHASE_MIN_PAIRS = 128
+# Security distance [m] of a pair whose bodies may touch (set_touching): within the touch tolerance of the
+# placement (a forearm link flush with the hand edge must let the edge reach the surface), not at contact, where
+# the witness normal of two touching hulls is no longer defined (a damper at d_s = 0 made the QP infeasible)
+TOUCH_SECURITY = 0.0005
 
 
 @dataclass(frozen=True)
@@ -126,6 +130,7 @@ class CollisionAvoidance:
         self.enabled = np.ones(len(self.pairs), dtype=bool)
         self.d_i = np.array([p.d_i for p in self.pairs])
         self.d_s = np.array([p.d_s for p in self.pairs])
+        self._configured_d_s = self.d_s.copy()
         self.xi = np.array([p.xi for p in self.pairs])
         self.xi_active = self.xi.copy()
         self._active = np.zeros(len(self.pairs), dtype=bool)
@@ -311,6 +316,20 @@ class CollisionAvoidance:
             out.append(PairReading(float(dist[i]), world[i], box_pose.rotation @ point2 + box_pose.translation,
                                    box_pose.rotation @ n_local, int(i)))
         return out
+
+    def set_touching(self, body1: str, body2: str, touching: bool) -> int:
+        """Let two bodies touch but not go through each other (security distance ``TOUCH_SECURITY``, the
+        influence distance as configured), or give the pairs their configured security distance back.
+
+        Returns:
+            how many pairs matched.
+        """
+        hits = 0
+        for k, spec in enumerate(self.pairs):
+            if {spec.body1, spec.body2} == {body1, body2}:
+                self.d_s[k] = TOUCH_SECURITY if touching else self._configured_d_s[k]
+                hits += 1
+        return hits
 
     def rows(self, state: RobotState, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Rows of constraint (8): ``Jd q̈ ≥ lower`` (lower = −inf for points beyond d_i).

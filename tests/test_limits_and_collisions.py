@@ -12,6 +12,7 @@ from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import integrate
 from mcret.tasks import CollisionAvoidance, PositionTask, PostureTask, TaskStack, box
+from mcret.tasks.collision import TOUCH_SECURITY
 
 DT = 0.005
 
@@ -47,14 +48,17 @@ def test_joint_and_velocity_limits_hold_toward_unreachable_targets(robot: RobotM
 
 
 def _drive_hand(robot: RobotModel, target: np.ndarray, pairs: list[CollisionPairSpec], environment: list,
-                check) -> float:
+                check, touching: tuple[str, str] | None = None) -> float:
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     stack.set_fixed_base(True)
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=0.1))
     hand = stack.add_task(PositionTask("rh", robot.surface("RightHand").frame_id, stiffness=40, weight=100))
     hand.set_target(target)
-    stack.set_collisions(CollisionAvoidance(robot, pairs, environment))
+    collisions = CollisionAvoidance(robot, pairs, environment)
+    if touching is not None:
+        assert collisions.set_touching(*touching, True) == 1
+    stack.set_collisions(collisions)
     q, v = state.q.copy(), state.v.copy()
     closest = np.inf
     for _ in range(int(3.0 / DT)):
@@ -94,6 +98,26 @@ def test_hand_driven_into_a_table_stays_at_the_security_distance(robot: RobotMod
     closest = _drive_hand(robot, target, [pair], [table], check)
     assert closest >= pair.d_s - 1e-3
     assert closest < pair.d_s + 0.01
+
+
+def test_a_touching_pair_touches_but_does_not_go_through(robot: RobotModel) -> None:
+    """A contact link's pair in touching mode (a forearm on the table its hand is put on): driven into the
+    table, the body comes to the surface (within TOUCH_SECURITY) and no further; switched back, the pair's configured
+    security distance returns."""
+    table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.475))
+    pair = CollisionPairSpec(body1="R_WRIST_Y_S", body2="table", d_i=0.08, d_s=0.02, xi=0.5)
+
+    def check(state: RobotState) -> float:
+        return _independent_distance(robot, state, "R_WRIST_Y_S", table.shape, table.placement)
+
+    closest = _drive_hand(robot, np.array([0.35, -0.30, 0.35]), [pair], [table], check,
+                          touching=("table", "R_WRIST_Y_S"))
+    assert TOUCH_SECURITY - 1e-3 <= closest < TOUCH_SECURITY + 0.004
+    ca = CollisionAvoidance(robot, [pair], [table])
+    ca.set_touching("R_WRIST_Y_S", "table", True)
+    assert (ca.d_i[0], ca.d_s[0]) == (pair.d_i, TOUCH_SECURITY)
+    ca.set_touching("R_WRIST_Y_S", "table", False)
+    assert (ca.d_i[0], ca.d_s[0]) == (pair.d_i, pair.d_s)
 
 
 def test_collision_distance_jacobian_matches_finite_differences(robot: RobotModel, random_state) -> None:
