@@ -2,11 +2,12 @@
 
 Tracking starts from the posture Init reached, which differs from the first human reference wherever that
 reference was out of reach, and from a robot standing still, while a recording may start in the middle
-of a movement. For a link at p₀ whose reference is r(t), the blended reference is
+of a movement. For a link at p₀ whose reference is r(t), the blended reference is the moving average
 
-    x(t) = r(t) + c(t) · w(t / T),   c(t) = p₀ − r(0) − ṙ(0) t − r̈(0) t²/2,   w(τ) = 1 − (10τ³ − 15τ⁴ + 6τ⁵)
+    x(t) = p₀ + s(t / T) · (r(t) − p₀),    s(τ) = 10τ³ − 15τ⁴ + 6τ⁵  (s = 1 for τ ≥ 1)
 
-(w = 0 for τ ≥ 1): x(0) = p₀, ẋ(0) = 0 and ẍ(0) = 0, since w'(0) = w''(0) = 0. Its velocity and
+so x(0) = p₀, ẋ(0) = 0 and ẍ(0) = 0 (s'(0) = s''(0) = 0) whatever the recording does at t = 0, x stays
+between where the link was and where the person's is, and x = r from t = T on. Its velocity and
 acceleration are differentiated exactly, so the feed-forward stays consistent.
 """
 
@@ -41,26 +42,20 @@ class BlendedReferences:
         self.inner = inner
         self.end = inner.end
         self.duration = float(duration)
-        self.offsets: dict[str, np.ndarray] = {}
-        self._rates: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-        for name, p in start.items():
-            r0, v0, a0 = inner.sample(name, 0.0)
-            self.offsets[name] = np.asarray(p, dtype=float) - r0
-            self._rates[name] = (np.asarray(v0, dtype=float), np.asarray(a0, dtype=float))
+        self.start = {name: np.asarray(p, dtype=float).copy() for name, p in start.items()}
+        self.offsets = {name: p - inner.sample(name, 0.0)[0] for name, p in self.start.items()}
 
     def sample(self, name: str, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(position, velocity, acceleration) of a track at time t [s]."""
         p, v, a = self.inner.sample(name, t)
-        offset = self.offsets.get(name)
-        if offset is None or self.duration <= 0.0 or t >= self.duration:
+        p0 = self.start.get(name)
+        if p0 is None or self.duration <= 0.0 or t >= self.duration:
             return p, v, a
         w, dw, ddw = fade(t / self.duration)
         T = self.duration
-        v0, a0 = self._rates[name]
-        c = offset - v0 * t - 0.5 * a0 * t**2  # c(t), ċ(t), c̈
-        dc = -v0 - a0 * t
-        dw, ddw = dw / T, ddw / T**2
-        return p + c * w, v + dc * w + c * dw, a - a0 * w + 2.0 * dc * dw + c * ddw
+        s, ds, dds = 1.0 - w, -dw / T, -ddw / T**2  # s(t/T) and its time derivatives
+        gap = p - p0
+        return p0 + s * gap, ds * gap + s * v, dds * gap + 2.0 * ds * v + s * a
 
     def offset(self, name: str) -> float:
         """Distance [m] between where the track starts and its reference at t = 0."""

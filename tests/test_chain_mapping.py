@@ -152,6 +152,10 @@ def test_blend_starts_where_the_link_is_at_rest_and_its_derivatives_are_exact() 
         _p, v, a = refs.sample("h", t)
         assert (refs.sample("h", t + h)[0] - refs.sample("h", t - h)[0]) / (2 * h) == pytest.approx(v, abs=1e-6)
         assert (refs.sample("h", t + h)[1] - refs.sample("h", t - h)[1]) / (2 * h) == pytest.approx(a, abs=1e-4)
+    for t in np.linspace(0.0, 0.8, 17):  # on the segment from where the link was to the person's reference
+        x, r = refs.sample("h", t)[0], _Line().sample("h", t)[0]
+        s = float((x - start) @ (r - start) / ((r - start) @ (r - start)))
+        assert -1e-12 <= s <= 1.0 + 1e-12 and x == pytest.approx(start + s * (r - start), abs=1e-12)
     for t in (0.8, 1.5):
         assert refs.sample("h", t)[0] == pytest.approx(_Line().sample("h", t)[0])
     assert refs.offset("h") == pytest.approx(np.linalg.norm(start - np.array([0.3, -0.2, 0.8])))
