@@ -324,7 +324,8 @@ class StabilizeSpec(Strict):
         "[s] before the stabilisation starts (t_j − t_ε − prealign), the link of the next enter event begins "
         "to turn its contact surface towards the environment surface while it still tracks the human; 0: off"))
     completion: Completion = Completion()
-    handoff: float = Field(0.1, ge=0, description="force hand-off time when a contact is released [s]")
+    handoff: float = Field(0.1, ge=0, description="force hand-off time when a contact is made (its forces ramp "
+                           "in from zero) or released (they ramp out to zero) [s]")
 
 
 class ReleaseSpec(Strict):

@@ -54,7 +54,7 @@ def add_contact(ctx: Context, link: str, surface: str) -> None:
     """E2 → E1: the link is now in contact with the surface (its damper pair with that body stays off)."""
     ctx.links[link].contact = surface
     ctx.set_pair_enabled(link, surface, False)  # in contact: no damper between its bodies and the support
-    ctx.stack.add_contact(Contact(link, ctx.links[link].surface, mu=ctx.mu))
+    ctx.stack.add_contact(Contact(link, ctx.links[link].surface, mu=ctx.mu), engage=ctx.stabilize.handoff)
     update_com_target(ctx)
 
 

@@ -52,6 +52,28 @@ class Contact:
         self.release_ticks_total = 0
         self.release_ticks_left = 0
         self.release_bound = math.inf
+        self.engage_ticks_total = 0
+        self.engage_ticks_done = 0
+        self.engage_bound = math.inf
+
+    @property
+    def engaging(self) -> bool:
+        """True while the force ramp of a contact just made is running."""
+        return self.engage_ticks_done < self.engage_ticks_total
+
+    def start_engage(self, ticks: int, total_force: float) -> None:
+        """Ramp the force coefficients' upper bound linearly from ``total_force`` / (n_forces · ticks) to
+        ``total_force`` / n_forces over ``ticks`` control ticks, then lift it: a link that touches its surface
+        takes its load over the ramp instead of at once (a contact added within the touch tolerance of the
+        surface may still be a millimetre above it)."""
+        self.engage_ticks_total = max(1, ticks)
+        self.engage_ticks_done = 0
+        self.engage_bound = total_force / self.n_forces
+
+    def advance(self) -> None:
+        """One control tick of the engage ramp has passed."""
+        if self.engaging:
+            self.engage_ticks_done += 1
 
     @property
     def releasing(self) -> bool:
@@ -66,10 +88,12 @@ class Contact:
         self.release_bound = max(peak, 1e-9)
 
     def force_upper_bound(self) -> float:
-        """Current upper bound of the force coefficients [N] (inf when not releasing)."""
-        if not self.releasing:
-            return math.inf
-        return self.release_bound * self.release_ticks_left / self.release_ticks_total
+        """Current upper bound of the force coefficients [N] (inf when neither engaging nor releasing)."""
+        if self.releasing:
+            return self.release_bound * self.release_ticks_left / self.release_ticks_total
+        if self.engaging:
+            return self.engage_bound * (self.engage_ticks_done + 1) / self.engage_ticks_total
+        return math.inf
 
     def wrench_matrix(self, state: RobotState) -> np.ndarray:
         """(6, n_forces) map from force coefficients to the wrench at the surface origin, world axes."""

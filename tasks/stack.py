@@ -159,11 +159,15 @@ class TaskStack:
         except KeyError:
             raise KeyError(f"no task named {name!r}; tasks: {', '.join(self.tasks)}") from None
 
-    def add_contact(self, contact: Contact) -> Contact:
-        """Add a contact to the active set C (takes effect at the next build)."""
+    def add_contact(self, contact: Contact, engage: float = 0.0) -> Contact:
+        """Add a contact to the active set C (takes effect at the next build); with ``engage`` > 0 [s] its
+        forces ramp in from zero to the robot's weight over that time (see :meth:`Contact.start_engage`)."""
         if contact.name in self.contacts:
             raise ValueError(f"the stack already has a contact named {contact.name!r}")
         self.contacts[contact.name] = contact
+        if engage > 0:
+            weight = self.robot.mass * float(np.linalg.norm(self.robot.model.gravity.linear))
+            contact.start_engage(math.ceil(engage / self.dt - 1e-9), weight)
         return contact
 
     def remove_contact(self, name: str, handoff: float = 0.0) -> None:
@@ -424,6 +428,7 @@ class TaskStack:
                 wrenches[name] = self._wrench_maps[name] @ forces[name]
         self.last_forces = dict(forces)
         for c in list(self.contacts.values()):
+            c.advance()
             if c.releasing:
                 if c.release_ticks_left <= 0:
                     del self.contacts[c.name]

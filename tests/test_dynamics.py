@@ -143,3 +143,23 @@ def test_minimal_problem_is_solvable_and_keeps_base_dynamics(robot: RobotModel) 
     assert np.all(x >= hard.lb - 1e-7)
     # with the contact rows in the cost, the contacts are (nearly) held
     assert np.max(np.abs(hard.A[6:] @ x - hard.b[6:])) < 0.05
+
+
+def test_a_new_contact_takes_its_load_over_the_engage_ramp(robot: RobotModel) -> None:
+    """Both feet put down at once with the CoM held (they must carry the robot's weight): for the ramp's k-th
+    tick each foot's force coefficients sum to at most k/N of the weight, and the ramp is lifted after N."""
+    state = RobotState(robot)
+    stack = TaskStack(robot, mode="dynamic")
+    stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=1, weight=1))
+    stack.add_task(CoMTask("com", axes="xyz", stiffness=10, weight=1000)).set_target(state.com)  # hold it up
+    ticks, weight = 20, robot.mass * 9.81
+    for name in ("RightSole", "LeftSole"):
+        stack.add_contact(Contact(name, robot.surface(name)), engage=ticks * stack.dt)
+    loads = []
+    for _ in range(ticks + 2):
+        sol = stack.solve(state)
+        loads.append([float(np.sum(sol.forces[n])) for n in ("RightSole", "LeftSole")])
+    for k, load in enumerate(loads[:ticks], start=1):
+        assert max(load) <= weight * k / ticks * (1 + 1e-6) + 1e-4  # up to the solver's tolerance
+    assert not stack.contacts["RightSole"].engaging
+    assert sum(loads[0]) < 0.5 * sum(loads[ticks])  # the ramp really held the hands back at first
