@@ -165,3 +165,52 @@ class ContactNormalTask(Task):
 
     def compute_drift(self, state: RobotState) -> np.ndarray:
         return self.tangent @ state.frame_drift(self.frame_id)[3:]
+
+
+class DirectionTask(Task):
+    """Direction of the segment from one frame origin to another (an upper arm: shoulder → elbow), unitless.
+
+    Value u = (p_b − p_a) / |p_b − p_a|, error e = u_ref − u (the chord, ≈ the angle [rad] for small angles),
+    velocity u̇ = P (v_b − v_a) / L with P = I − u uᵀ and L = |p_b − p_a|.
+
+    Args:
+        frame_a: the frame the segment starts at.
+        frame_b: the frame it ends at.
+    """
+
+    def __init__(self, name: str, frame_a: int, frame_b: int, **kw: Any) -> None:
+        super().__init__(name, 3, **kw)
+        self.frame_a, self.frame_b = frame_a, frame_b
+        self.target = np.array([0.0, 0.0, -1.0])
+
+    def set_target(self, direction: np.ndarray, rate: np.ndarray | None = None) -> None:
+        """Reference direction (normalised here) and its rate u̇_ref [1/s]."""
+        d = np.asarray(direction, dtype=float)
+        self.target = d / np.linalg.norm(d)
+        self.set_reference_derivatives(rate)
+
+    def _terms(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, float]:
+        d = state.frame_pose(self.frame_b).translation - state.frame_pose(self.frame_a).translation
+        length = float(np.linalg.norm(d))
+        u = d / length
+        return u, np.eye(3) - np.outer(u, u), length
+
+    def value(self, state: RobotState) -> np.ndarray:
+        """u, the unit direction from frame a to frame b (world)."""
+        return self._terms(state)[0]
+
+    def compute_error(self, state: RobotState) -> np.ndarray:
+        return self.target - self.value(state)
+
+    def compute_jacobian(self, state: RobotState) -> np.ndarray:
+        _, P, length = self._terms(state)
+        Jd = state.frame_jacobian(self.frame_b)[:3] - state.frame_jacobian(self.frame_a)[:3]
+        return P @ Jd / length
+
+    def compute_drift(self, state: RobotState) -> np.ndarray:
+        u, P, length = self._terms(state)
+        dd = state.frame_velocity(self.frame_b)[:3] - state.frame_velocity(self.frame_a)[:3]
+        ad = state.frame_drift(self.frame_b)[:3] - state.frame_drift(self.frame_a)[:3]
+        du = P @ dd / length
+        # d/dt (P / L) ḋ = −(u̇ uᵀ + u u̇ᵀ) ḋ / L − P ḋ (u·ḋ) / L²
+        return P @ ad / length - (du * (u @ dd) + u * (du @ dd)) / length - du * (u @ dd) / length

@@ -9,7 +9,7 @@ import pinocchio as pin
 import pytest
 
 from mcret.robots import RobotModel, RobotState
-from mcret.tasks import CoMTask, ContactNormalTask, OrientationTask, PositionTask, PostureTask, Task
+from mcret.tasks import CoMTask, ContactNormalTask, DirectionTask, OrientationTask, PositionTask, PostureTask, Task
 
 EPS = 1e-6
 
@@ -39,6 +39,7 @@ def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], n
     pos_foot = PositionTask("lf_base", lf, relative_to=base)
     ori = OrientationTask("rh_ori", rh)
     normal = ContactNormalTask("rh_normal", rh, env_normal=[0.3, -0.2, 1.0])
+    upper_arm = DirectionTask("upper_arm", robot.frame_id("R_SHOULDER_P"), robot.frame_id("R_ELBOW_P"))
     com_xy = CoMTask("com_xy")
     com_xyz = CoMTask("com_xyz", axes="xyz")
     posture = PostureTask("posture", robot.nv, robot.half_sitting())
@@ -48,6 +49,7 @@ def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], n
         (pos_foot, lambda t, s: t.value(s), False),
         (ori, lambda t, s: s.frame_pose(t.frame_id).rotation, True),
         (normal, lambda t, s: s.frame_pose(t.frame_id).rotation, True),  # J q̇ = T ω: compared in the tangent
+        (upper_arm, lambda t, s: t.value(s), False),
         (com_xy, lambda t, s: s.com[:2].copy(), False),
         (com_xyz, lambda t, s: s.com.copy(), False),
         (posture, lambda t, s: s.q[7:].copy(), False),
@@ -95,6 +97,10 @@ def test_errors_point_toward_the_target(robot: RobotModel, rng: np.random.Genera
             z = state.frame_pose(task.frame_id).rotation[:, 2]
             axis = np.cross(z, [0.0, 0.0, 1.0])
             task.set_normal(-(pin.exp3(0.3 * axis / np.linalg.norm(axis)) @ z))
+        elif isinstance(task, DirectionTask):
+            u = task.value(state)
+            axis = np.cross(u, [0.0, 0.0, 1.0])
+            task.set_target(pin.exp3(0.2 * axis / np.linalg.norm(axis)) @ u)
         elif isinstance(task, PostureTask):
             task.set_target(state.q[7:] + 0.01)
         e0 = task.compute_error(state)
