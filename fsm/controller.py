@@ -10,6 +10,7 @@ import pinocchio as pin
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
 from mcret.fsm.scenario import FileMotion, Gain, Scenario, StreamMotion
+from mcret.fsm.whole_body import robot_segments, segment_references
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
@@ -117,6 +118,12 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                   init=s.init, mu=s.mu, dt=s.dt,
                   collisions=collisions, nominal_base=nominal,
                   release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))
+    spec = s.resolved_whole_body()
+    human_segments = segment_references(refs, spec)
+    if spec is not None and human_segments is not None:
+        ctx.segment_references = human_segments
+        ctx.segments = robot_segments(robot, spec, human_segments.names,
+                                      {name: link.frame_id for name, link in links.items()})
     q0 = initial_configuration(robot, s)
     state.update(q0, np.zeros(robot.nv))
     return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides))

@@ -14,6 +14,7 @@ from mcret.config import Document, Loc
 from mcret.errors import InputError, closest_names
 from mcret.fsm.chains import body_scale, keep_out_box, limb_chains
 from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
+from mcret.fsm.whole_body import roles_needed
 from mcret.motion.conventions import find_role, limb_of
 from mcret.motion.events import DetectionParams, extract_events
 from mcret.motion.files import read_motion
@@ -266,6 +267,15 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
     # gains profile
     if isinstance(s.gains, str) and s.gains not in s.gain_profiles:
         add(("gains",), f"unknown gain profile {s.gains!r}", near=[s.gains], among=list(s.gain_profiles))
+    # whole-body tracking: a recorded skeleton, and the robot links of its segments
+    whole_body = s.resolved_whole_body()
+    if whole_body is not None:
+        if not isinstance(s.motion, FileMotion):
+            add(("whole_body",), "whole_body follows a recorded human skeleton: it needs `motion: {type: file}`")
+        missing = [r for r in roles_needed(whole_body) if r not in robot.skeleton]
+        if missing:
+            add(("whole_body",), f"robot {robot.name}'s module names no skeleton frame for {', '.join(missing)} "
+                "(its `skeleton:` block)")
     # links
     robot_links = list(robot.links_of_interest)
     for lname, link in s.links.items():

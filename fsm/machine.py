@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 from transitions import Machine
 
+from mcret.fsm.whole_body import BlendedSegments
 from mcret.motion.blend import BlendedReferences
 from mcret.states.balance import add_contact, release_contact
 from mcret.states.base import State
@@ -150,6 +151,10 @@ class RetargetingMachine:
         start = {lk.track: ctx.state.frame_pose(lk.frame_id).translation.copy()
                  for lk in ctx.links.values() if lk.track is not None}
         ctx.references = BlendedReferences(ctx.references, start, ctx.init.blend)
+        if ctx.segment_references is not None:
+            ctx.segment_references = BlendedSegments(ctx.segment_references,
+                                                     {seg.name: seg.value(ctx.state) for seg in ctx.segments},
+                                                     ctx.init.blend)
 
     def _add_contact(self) -> None:
         ev = self.ctx.event

@@ -103,7 +103,8 @@ def init_metrics(log: dict[str, np.ndarray], link_names: list[str], tracked: lis
 
 
 def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float,
-                    margins: np.ndarray | None = None, wall_time: float | None = None) -> dict[str, object]:
+                    margins: np.ndarray | None = None, wall_time: float | None = None,
+                    segment_names: list[str] | None = None) -> dict[str, object]:
     """Metrics of a run log (see the module docstring).
 
     Args:
@@ -113,6 +114,7 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
         dt: control period [s].
         margins: per-tick CoM support margins [m] (from :func:`support_margins`), if computed.
         wall_time: wall-clock duration of the run [s], for the real-time factor.
+        segment_names: whole-body segments in column order of ``segment_error_deg``.
     """
     T = log["time"].shape[0]
     on_ground = log["on_lifter"] == 0 if "on_lifter" in log else np.ones(T, dtype=bool)
@@ -146,6 +148,9 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
         if stats:
             late[name] = stats
     out["tracking_after_first_second"] = late
+    segments = segment_fidelity(log, segment_names or [])
+    if segments:
+        out["segments"] = segments
     out["slip_m"] = slip
     if margins is not None:
         m = margins[on_ground & np.isfinite(margins)]
@@ -167,6 +172,27 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
     return out
 
 
+def segment_fidelity(log: dict[str, np.ndarray], segment_names: list[str]) -> dict[str, dict[str, float]]:
+    """Per-segment angle from the person's segment [deg], RMS and max, over the tracking ticks after the first
+    second (``all``) and over those where the segment's task was in the stack (``tracked``: an arm's hand was
+    neither being put on a surface nor in contact)."""
+    if not segment_names or "segment_error_deg" not in log or log["segment_error_deg"].size == 0:
+        return {}
+    errors, active = log["segment_error_deg"], log["segment_active"].astype(bool)
+    after = (log["t"] > 1.0) & np.isfinite(errors).all(axis=1)
+    out: dict[str, dict[str, float]] = {}
+    for i, name in enumerate(segment_names):
+        entry: dict[str, float] = {}
+        for key, mask in (("all", after), ("tracked", after & active[:, i])):
+            e = errors[mask, i]
+            if e.size:
+                entry[f"{key}_rms_deg"] = float(np.sqrt(np.mean(e**2)))
+                entry[f"{key}_max_deg"] = float(e.max())
+        if entry:
+            out[name] = entry
+    return out
+
+
 def metrics_table(metrics: dict[str, object], fmt: Callable[[float], str] = lambda x: f"{x * 1000:.1f}") -> str:
     """A short plain-text table of the headline metrics (lengths in mm)."""
     lines = []
@@ -180,6 +206,12 @@ def metrics_table(metrics: dict[str, object], fmt: Callable[[float], str] = lamb
         deviation = init.get("start_deviation_max_m", {}).get(name)
         lines.append(f"  init     {name:<14s} residual {fmt(value)} mm"
                      + (f", first second of tracking max {fmt(deviation)} mm" if deviation is not None else ""))
+    segments = metrics.get("segments", {})
+    assert isinstance(segments, dict)
+    for name, m in segments.items():
+        tracked = (f"; while tracked RMS {m['tracked_rms_deg']:.1f}°, max {m['tracked_max_deg']:.1f}°"
+                   if "tracked_rms_deg" in m and name.endswith(("arm", "forearm")) else "")
+        lines.append(f"  segment  {name:<15s} RMS {m['all_rms_deg']:.1f}°, max {m['all_max_deg']:.1f}°{tracked}")
     slip = metrics.get("slip_m", {})
     assert isinstance(slip, dict)
     for name, value in slip.items():

@@ -16,10 +16,12 @@ class RunLog:
     Attributes:
         link_names: links of interest, in column order for the per-link arrays.
         state_names: FSM state names, indexed by the ``state`` column.
+        segment_names: whole-body segments, in column order for the per-segment arrays.
     """
 
     link_names: list[str]
     state_names: list[str]
+    segment_names: list[str] = field(default_factory=list)
     columns: dict[str, list[np.ndarray | float | int]] = field(default_factory=dict)
 
     def append(self, **values: np.ndarray | float | int) -> None:
@@ -37,7 +39,8 @@ class RunLog:
     def save(self, path: Path) -> None:
         """Write the log as ``.npz`` with the name lists alongside."""
         arrays: dict[str, np.ndarray] = {"link_names": np.array(self.link_names),
-                                         "state_names": np.array(self.state_names), **self.arrays()}
+                                         "state_names": np.array(self.state_names),
+                                         "segment_names": np.array(self.segment_names, dtype=str), **self.arrays()}
         np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
 
 

@@ -31,6 +31,8 @@ from mcret.fsm.loader import LoadedScenario
 from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.metrics import compute_metrics, init_metrics, support_margins, timing_stats
 from mcret.fsm.runlog import RunLog, write_json
+from mcret.fsm.whole_body import BlendedSegments
+from mcret.motion.segments import segment_error_deg
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
 from mcret.tasks.solver import QPError
@@ -125,7 +127,7 @@ class Runner:
         self.robot = robot
         self.backend = _backend(loaded, options)
         self.folder = _run_folder(loaded, options)
-        self.log = RunLog(list(self.ctx.links), list(STATES))
+        self.log = RunLog(list(self.ctx.links), list(STATES), [seg.name for seg in self.ctx.segments])
         self.failure = loaded.scenario.failure
         self.timing: dict[str, list[float]] = {"update": [], "build": [], "solve": [], "backend": [], "tick": []}
         self.q_cmd = self.ctx.state.q.copy()
@@ -192,7 +194,8 @@ class Runner:
         log = self.log.arrays()
         surfaces = [self.ctx.links[n].surface.name for n in self.log.link_names]
         margins = support_margins(self.robot, surfaces, log["q"], log["in_contact"], log["com"])
-        out = compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall)
+        out = compute_metrics(log, self.log.link_names, self.loaded.scenario.dt, margins, wall,
+                              self.log.segment_names)
         out["init"] = init_metrics(log, self.log.link_names,
                                    [n for n, lk in self.ctx.links.items() if lk.track is not None],
                                    self.ctx.nominal_base.translation)
@@ -449,8 +452,23 @@ class Runner:
             relaxed=int(sol.relaxed), update_time=self.timing["update"][-1], backend_time=self.timing["backend"][-1],
             tick_time=self.timing["tick"][-1], on_lifter=int(ctx.on_lifter), self_distance=self.self_distance,
             tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
+            **self._segment_columns(),
             **(self.live.log_columns() if self.live is not None else {}),
         )
+
+
+    def _segment_columns(self) -> dict[str, np.ndarray]:
+        """Whole-body tracking: each segment's angle [deg] from the person's (unblended) reference, and whether
+        its task is in the stack (columns of zero width without whole-body tracking)."""
+        ctx = self.ctx
+        source = ctx.segment_references
+        human = source.inner if isinstance(source, BlendedSegments) else source
+        errors = np.full(len(ctx.segments), np.nan)
+        if human is not None and not ctx.on_lifter:
+            for i, seg in enumerate(ctx.segments):
+                errors[i] = segment_error_deg(seg.kind, seg.value(ctx.state), human.sample(seg.name, ctx.clock.t)[0])
+        active = np.array([f"whole_body/{seg.name}" in ctx.stack.tasks for seg in ctx.segments], dtype=bool)
+        return {"segment_error_deg": errors, "segment_active": active}
 
 
 def _terminate(signum: int, frame: object) -> None:

@@ -291,6 +291,27 @@ class Gains(Strict):
                               "down) relative to the CoM ground projection; 0: ground projection only")
 
 
+class WholeBody(Strict):
+    """Whole-body tracking: the robot's torso and head orientations and its upper-arm and forearm directions
+    follow the person's (``docs/whole_body.md``), each group with its gain; ``null`` leaves a group out.
+
+    The robot module's skeleton names the robot links (``chest``, ``head``, the shoulder, elbow and wrist
+    frames). A hand that is being put on a surface or is in contact gives its arm's direction tasks up: the
+    contact and its placement keep their priority.
+    """
+
+    torso: Gain | None = Gain(stiffness=40.0, weight=50.0)
+    head: Gain | None = Gain(stiffness=40.0, weight=10.0)
+    upper_arms: Gain | None = Gain(stiffness=40.0, weight=20.0)
+    forearms: Gain | None = Gain(stiffness=40.0, weight=10.0)
+
+    def gain_of(self, segment: str) -> Gain | None:
+        """The gain of one segment of :data:`mcret.motion.segments.SEGMENTS`."""
+        if segment in ("torso", "head"):
+            return self.torso if segment == "torso" else self.head
+        return self.upper_arms if segment.endswith("upper_arm") else self.forearms
+
+
 class Event(Strict):
     """A contact change η = (link, surface, t, type)."""
 
@@ -404,6 +425,7 @@ class Scenario(Strict):
         links: the links of interest by name: robot link, human segment / track, initial contact.
         gain_profiles: reusable gain blocks, referenced by name from ``gains``.
         gains: gains per phase, or the name of a profile in ``gain_profiles``.
+        whole_body: follow the person's torso, head and arm segments as well (a recorded motion only).
         events: contact changes η = (link, surface, t, enter/leave), in time order, ``auto`` or ``online``.
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
         release: before a contact is removed, the CoM moves over the support that remains.
@@ -428,6 +450,9 @@ class Scenario(Strict):
     links: dict[str, LinkSpec]
     gain_profiles: dict[str, Gains] = Field(default_factory=dict)
     gains: Gains | str = Gains()
+    whole_body: bool | WholeBody = Field(False, description=(
+        "follow the person's torso, head and arm segments too (a recorded motion only): true for the default "
+        "gains, or a block of gains per group"))
     events: list[Event] | Literal["auto", "online"] = Field(
         default_factory=list, description="the contact changes; auto: extracted from the motion file; online: "
         "detected while a live stream comes in")
@@ -449,6 +474,12 @@ class Scenario(Strict):
     mu: float = Field(0.7, gt=0, description="friction coefficient of the contact model")
     contact_gain: float = Field(50.0, gt=0, description="γ [1/s] of the stabilised contact constraint "
                                 "J q̈ + J̇q̇ = −γ J q̇: a measured contact velocity decays with time constant 1/γ")
+
+    def resolved_whole_body(self) -> WholeBody | None:
+        """The whole-body settings, or None when off."""
+        if isinstance(self.whole_body, WholeBody):
+            return self.whole_body
+        return WholeBody() if self.whole_body else None
 
     def resolved_gains(self) -> Gains:
         """The gains, with a profile name resolved (checked at load)."""

@@ -24,6 +24,9 @@ ROLES: dict[str, tuple[str, ...]] = {
     "left_hip": ("LeftUpperLeg", "LeftUpLeg", "LeftHip", "lThigh", "LHip"),
     "left_knee": ("LeftLowerLeg", "LeftLeg", "LeftKnee", "lShin", "LKnee"),
     "left_ankle": ("LeftFoot", "LeftAnkle", "lFoot", "LAnkle"),
+    "neck": ("Neck", "Neck1", "neck"),  # the segment that starts at the base of the neck
+    "head": ("Head", "head"),
+    "chest": ("T8", "Spine1", "Spine2", "Chest", "chest"),  # a robot module's torso link (whole-body tracking)
 }
 
 ARM = ("shoulder", "elbow", "wrist")

@@ -219,6 +219,7 @@ class HumanReferences:
             P, psi = motion.positions[:, k], yaw
         else:
             P, psi = np.broadcast_to(motion.positions[0, k], (T, 3)), np.full(T, yaw[0])
+        self.yaw = np.asarray(psi, dtype=float)  # (T,) the heading the references are turned by [rad]
         c, s = np.cos(-psi), np.sin(-psi)
 
         def local(x: np.ndarray) -> np.ndarray:

@@ -77,6 +77,8 @@ links_of_interest:
 # the ratio of arm lengths (shoulder -> elbow -> wrist -> contact point) and hang from the robot's shoulder,
 # legs by the ratio of leg lengths (hip -> knee -> ankle). Joint frames of JVRC-1's URDF.
 skeleton:
+  chest: WAIST_R_S      # the torso link (whole-body tracking: its orientation follows the person's torso)
+  head: NECK_P_S        # the head link
   right_shoulder: R_SHOULDER_P
   right_elbow: R_ELBOW_P
   right_wrist: R_WRIST_Y

@@ -175,7 +175,8 @@ class RobotModule(Strict):
     links_of_interest: dict[str, LinkOfInterest]
     skeleton: dict[str, str] = Field(default_factory=dict, description=(
         "human role (right_shoulder, right_elbow, right_wrist, right_hip, right_knee, right_ankle and the left "
-        "ones) → the robot frame at that joint: the chains the human limbs are scaled and anchored by"))
+        "ones) → the robot frame at that joint: the chains the human limbs are scaled and anchored by; chest "
+        "and head → the torso and head links whole-body tracking turns (upright, facing +x, in the zero posture)"))
     collision_bodies: list[str] = Field(default_factory=list)
     self_collisions: list[CollisionPairSpec] = Field(default_factory=list)
     environment_collisions: EnvironmentDampers = Field(default_factory=lambda: EnvironmentDampers(), description=(

@@ -50,6 +50,9 @@ class State:
         return list(self._added)
 
 
+SEGMENT_RAMP = 1.0  # [s] an arm's whole-body tasks take this long to come back to full weight after a release
+
+
 class TrackingState(State):
     """A state that tracks the human reference with the free (E2) links (eq. 9, tracking gains)."""
 
@@ -57,6 +60,7 @@ class TrackingState(State):
         super().__init__()
         self.trackers: dict[str, PositionTask] = {}
         self.lift_normals: dict[str, ContactNormalTask] = {}
+        self.segment_tasks: dict[str, Task] = {}
 
     def start_tracking(self, ctx: Context, skip: tuple[str, ...] = ()) -> None:
         """Add a world-position tracking task for every free, tracked link not in ``skip``."""
@@ -78,11 +82,26 @@ class TrackingState(State):
                                                             ctx.surface(surface).normal, stiffness=gn.stiffness,
                                                             weight=gn.weight)
                 self.add_task(ctx, self.lift_normals[name])
+        self.segment_tasks = {}
+        busy = set(skip) | set(ctx.E1)  # a hand put on a surface or in contact leaves its arm to the contact
+        for seg in ctx.segments:
+            if not busy.intersection(seg.arm_of):
+                self.segment_tasks[seg.name] = self.add_task(ctx, seg.make_task())
         self.update_tracking(ctx)
 
     def update_tracking(self, ctx: Context) -> None:
-        """Set every tracker's reference (position, velocity, acceleration) at the clock's time."""
+        """Set every tracker's reference (position, velocity, acceleration) at the clock's time; the segment
+        tasks' too (an arm's weight ramps in over ``SEGMENT_RAMP`` after its hand was released)."""
         t = ctx.clock.t
+        if self.segment_tasks and ctx.segment_references is not None:
+            for seg in ctx.segments:
+                task = self.segment_tasks.get(seg.name)
+                if task is None:
+                    continue
+                value, rate = ctx.segment_references.sample(seg.name, t)
+                seg.set_target(task, value, np.zeros(3) if ctx.clock.paused else rate)
+                released = max((ctx.released_at.get(link, -np.inf) for link in seg.arm_of), default=-np.inf)
+                task.weight = seg.gain.weight * float(np.clip((ctx.control_time - released) / SEGMENT_RAMP, 0, 1))
         for name, task in self.trackers.items():
             p, v, a = ctx.reference(name, t)
             if ctx.clock.paused:  # time stands still: hold the reference, no feed-forward
@@ -106,4 +125,5 @@ class TrackingState(State):
         """Remove the trackers (and anything else added)."""
         super().teardown(ctx)
         self.trackers = {}
+        self.segment_tasks = {}
         self.lift_normals = {}

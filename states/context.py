@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
 
 from mcret.fsm.scenario import InitSpec
-from mcret.motion.references import References
+from mcret.motion.references import References, SegmentSource
 from mcret.robots.model import RobotModel, Surface
+
+if TYPE_CHECKING:
+    from mcret.fsm.whole_body import RobotSegment
 from mcret.robots.state import RobotState
 from mcret.scene import Scene, SceneSurface
 from mcret.tasks.collision import CollisionAvoidance
@@ -148,6 +152,8 @@ class Context:
     releasing: dict[str, str] = field(default_factory=dict)
     lifting: dict[str, str] = field(default_factory=dict)
     stabilizing: str | None = None
+    segments: list[RobotSegment] = field(default_factory=list)  # whole-body tracking: the robot segments
+    segment_references: SegmentSource | None = None  # ... and the person's (blended from the start of tracking)
 
     @property
     def E1(self) -> list[str]:
