@@ -16,6 +16,8 @@ links:
   right_hand: {human: RightHand, human_point: pRightHandPalm}
   left_hand: {human: LeftHand, human_point: pLeftHandPalm}
 
+whole_body: true   # torso, head and arms follow the person's too (docs/whole_body.md)
+
 motion:
   type: file
   file: motions/hands_free.mvnx

@@ -188,10 +188,11 @@ def test_one_hand_table_without_a_collision_list_on_pybullet(tmp_path: Path) -> 
 
 
 REAL = sorted((TABLE.parent / "real").glob("*.yaml"))
-# a clip whose person moves both hands faster than the robot's arms can in the first second (measured on both
-# backends: the shoulders at their velocity and position limits), so the hands lag their references by more
-# than the 2 cm goal; strict: the test fails as soon as it meets it
-TOO_FAST = {"cmu_79_09": "both hands rise at 1.5 m/s at 0.75-1 s; shoulders at their limits (lag 20-26 mm)"}
+# clips whose person moves a hand faster than the robot's arm can in the first second (the shoulders at their
+# velocity and position limits; with whole-body tracking the arm's direction tasks share the arm too), so the
+# hand lags its reference by more than the 2 cm goal; strict: the test fails as soon as one meets it
+TOO_FAST = {"cmu_14_10": "the right hand rises 1 m in 0.5 s; R_SHOULDER_P saturates at 8.9 rad/s (lag 36 mm)",
+            "cmu_79_09": "both hands rise at 1.5 m/s at 0.75-1 s; shoulders at their limits (lag 28-33 mm)"}
 
 
 @scenario_runs

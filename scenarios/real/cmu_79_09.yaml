@@ -18,6 +18,8 @@ links:
   right_hand: {human: RightHand}
   left_hand: {human: LeftHand}
 
+whole_body: true   # torso, head and arms follow the person's too (docs/whole_body.md)
+
 motion:
   type: file
   file: ../motions/cmu/79_09.bvh
