@@ -132,6 +132,18 @@ def figures(run_dir: str | Path) -> list[Path]:
     out.append(_save(fig, ax, folder / "task_errors.png", "control time [s]", "tracking error [mm]",
                      "task errors while tracking", legend=8))
 
+    segment_names = [str(n) for n in log["segment_names"]] if "segment_names" in log else []
+    if segment_names and "segment_error_deg" in log and log["segment_error_deg"].size:
+        fig, ax = plt.subplots(figsize=(9, 3.5), dpi=100)
+        for i, n in enumerate(segment_names):
+            active, err = log["segment_active"][:, i].astype(bool), log["segment_error_deg"][:, i]
+            line, = ax.plot(time, np.where(active, err, np.nan), lw=1.2, label=n)
+            ax.plot(time, np.where(active, np.nan, err), lw=0.8, ls=":", color=line.get_color())
+        _events(ax, summary)
+        out.append(_save(fig, ax, folder / "segments.png", "control time [s]", "angle from the person [deg]",
+                         "whole-body segments: robot vs person (dotted: task off, its hand placed or in contact)",
+                         legend=7))
+
     fig, ax = plt.subplots(figsize=(9, 3.2), dpi=100)
     top = max(1.0, float(np.percentile(log["tick_time"], 99.5)) * 1000) if "tick_time" in log else 10.0
     bins = [float(b) for b in np.linspace(0.0, top, 80)]
