@@ -127,7 +127,7 @@ def _graph(args: argparse.Namespace) -> int:
     from mcret.fsm.machine import mermaid
 
     loaded = load_scenario(args.scenario)
-    print(mermaid())
+    print(mermaid(loaded.machine))
     events = loaded.events
     if events:
         print("%% contact events: " + ", ".join(f"{e.type} {e.link}@{e.surface} t={e.t}" for e in events))

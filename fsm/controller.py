@@ -126,4 +126,4 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                                       {name: link.frame_id for name, link in links.items()})
     q0 = initial_configuration(robot, s)
     state.update(q0, np.zeros(robot.nv))
-    return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides))
+    return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides, loaded.machine))

@@ -94,7 +94,7 @@ class LiveSession:
         for k in range(len(ctx.events) - 1, ctx.next_event - 1, -1):
             ev = ctx.events[k]
             if ev.link == link and ev.type == "enter":
-                if k == ctx.next_event and self.machine.state == "Stabilize":
+                if k == ctx.next_event and ctx.stabilizing == link:
                     ctx.cancel_event = True  # Stabilize outputs "cancelled" at its next tick
                 else:
                     del ctx.events[k]

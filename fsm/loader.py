@@ -13,6 +13,7 @@ from mcret import config
 from mcret.config import Document, Loc
 from mcret.errors import InputError, closest_names
 from mcret.fsm.chains import body_scale, keep_out_box, limb_chains
+from mcret.fsm.machine import DEFAULT_SPEC, MachineSpec, compile_spec
 from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
 from mcret.fsm.whole_body import roles_needed
 from mcret.motion.conventions import find_role, limb_of
@@ -46,6 +47,7 @@ class LoadedScenario:
     robot_module: RobotModule
     motion: Motion | None = None  # the recorded human motion of a ``type: file`` motion
     events: list[Event] = dataclasses.field(default_factory=list)  # the scenario's events, or those extracted (auto)
+    machine: MachineSpec = DEFAULT_SPEC  # the compiled state machine (Algorithm 1's unless states:/transitions:)
 
     @property
     def name(self) -> str:
@@ -430,10 +432,16 @@ def load_scenario(path: str | Path) -> LoadedScenario:
     problems = _Problems(doc)
     motion = _read_motion(scenario, Path(path), doc)
     _check(scenario, module, robot.joint_names + list(robot.locked_joints), problems, motion)
+    spec, spec_problems = compile_spec({n: (e.base, dict(e.model_extra or {})) for n, e in scenario.states.items()},
+                                       scenario.transitions, robot.joint_names)
+    for problem in spec_problems:
+        problems.add(problem.loc, problem.message, key=problem.near is not None and problem.loc[-1] == problem.near,
+                     near=[problem.near] if problem.near else None,
+                     among=list(problem.among) if problem.among else None)
     if problems.messages:
         raise InputError("\n".join(problems.messages))
     loaded = LoadedScenario(Path(path), scenario, doc, module, motion,
-                            list(scenario.events) if isinstance(scenario.events, list) else [])
+                            list(scenario.events) if isinstance(scenario.events, list) else [], spec)
     if scenario.events == "auto":
         loaded.events = extracted_events(loaded)
         surfaces = set(build_scene(scenario).surfaces)

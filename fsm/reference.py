@@ -76,9 +76,36 @@ def markdown() -> str:
     lines = ["# Scenario field reference", "",
              "Generated from the schema by `mcret schema --markdown`; do not edit by hand. Every block",
              "rejects unknown keys. See `scenarios.md` for the authoring guide.", ""]
-    for model in seen:
+    lines += _model_tables(seen)
+    lines += _state_types()
+    return "\n".join(lines)
+
+
+def _state_types() -> list[str]:
+    """A section per built-in state type: what it does, its outputs and its parameters."""
+    from mcret.states.registry import BUILTIN, state_type
+
+    lines = ["# State types", "",
+             "A `states:` entry is `{base: <type>, <parameters>}`; these are the built-in types (plugins add theirs",
+             "through the `mcret.states` entry points, see `states.md`).", ""]
+    for name in BUILTIN:
+        cls = state_type(name)
+        summary = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ")
+        outputs = ", ".join(f"`{o}`" for o in cls.outputs) or "none (terminal)"
+        lines += [f"## {name}", "", summary, "", f"Outputs: {outputs}.", ""]
+        if cls.Params is not None:
+            lines += _model_tables([cls.Params], heading="###")
+        else:
+            lines += ["No parameters.", ""]
+    return lines
+
+
+def _model_tables(models: list[type[BaseModel]], heading: str = "##") -> list[str]:
+    """One field table per model."""
+    lines: list[str] = []
+    for model in models:
         summary = (inspect.getdoc(model) or "").split("\n\n")[0].replace("\n", " ")
-        lines += [f"## {model.__name__}", "", summary, "", "| field | type | default | meaning |",
+        lines += [f"{heading} {model.__name__}", "", summary, "", "| field | type | default | meaning |",
                   "|---|---|---|---|"]
         attrs = _attribute_docs(model)
         for name, field in model.model_fields.items():
@@ -96,4 +123,4 @@ def markdown() -> str:
             type_name = _type_name(field.annotation).replace("|", "\\|")
             lines.append(f"| `{name}` | {type_name} | {default} | {meaning.replace('|', '/')} |")
         lines.append("")
-    return "\n".join(lines)
+    return lines

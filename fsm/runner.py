@@ -28,7 +28,6 @@ from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.fsm.controller import Controller, build_controller, initial_configuration
 from mcret.fsm.live_session import LiveSession
 from mcret.fsm.loader import LoadedScenario
-from mcret.fsm.machine import ACTIVE, STATES
 from mcret.fsm.metrics import compute_metrics, init_metrics, support_margins, timing_stats
 from mcret.fsm.runlog import RunLog, write_json
 from mcret.fsm.whole_body import BlendedSegments
@@ -127,7 +126,7 @@ class Runner:
         self.robot = robot
         self.backend = _backend(loaded, options)
         self.folder = _run_folder(loaded, options)
-        self.log = RunLog(list(self.ctx.links), list(STATES), [seg.name for seg in self.ctx.segments])
+        self.log = RunLog(list(self.ctx.links), self.machine.spec.names, [seg.name for seg in self.ctx.segments])
         self.failure = loaded.scenario.failure
         self.timing: dict[str, list[float]] = {"update": [], "build": [], "solve": [], "backend": [], "tick": []}
         self.q_cmd = self.ctx.state.q.copy()
@@ -308,7 +307,7 @@ class Runner:
             result, reason = "interrupted", "interrupted (Ctrl-C or SIGTERM)"
         except RunFailed as exc:  # e.g. a hardware backend's watchdog or safety layer
             result, reason = "failed", str(exc)
-            if self.machine.state in ACTIVE:
+            if not self.machine.finished:
                 self.machine.abort(reason)
         finally:
             wall = time.perf_counter() - wall0
@@ -335,7 +334,7 @@ class Runner:
         verdict_wall: float | None = None  # wall clock when the run's verdict (Failed) was reached
         verdict_time = 0.0  # control time of the verdict [s]
         last_print = 0.0
-        state_index = {n: i for i, n in enumerate(STATES)}
+        state_index = {n: i for i, n in enumerate(self.machine.spec.names)}
         machine.start()
         signal.signal(signal.SIGTERM, _terminate)
         wall0 = time.perf_counter()  # pacing and progress count from the first tick
@@ -348,9 +347,9 @@ class Runner:
             t1 = time.perf_counter()
             if self.live is not None:
                 self.live.before_tick()
-            before = machine.state
+            clock_was_running = ctx.clock.running
             machine.tick()
-            if before == "Init" and machine.state == "Track" and self.live is not None:
+            if not clock_was_running and ctx.clock.running and self.live is not None:  # tracking starts
                 self.live.announce()
             if ctx.lower_request:  # Init asks to be put on the ground
                 ctx.lower_request = False
@@ -389,7 +388,7 @@ class Runner:
             if measured is not None:
                 problems = self._check(measured)
                 self._record_conditions(problems)
-                if problems and machine.state != "Failed":
+                if problems and not machine.failed:
                     machine.abort(problems[0].message)
             self.timing["update"].append(t1 - t0)
             self.timing["build"].append(sol.build_time)
@@ -397,9 +396,9 @@ class Runner:
             self.timing["backend"].append(t3 - t2)
             self.timing["tick"].append(time.perf_counter() - t0)
             self._log(sol, measured, state_index[machine.state])
-            if machine.state == "Done":
+            if machine.finished and not machine.failed:
                 return "success", None
-            if machine.state == "Failed":
+            if machine.failed:
                 # the verdict is reached: watch the simulator a little longer (so that a fall after an
                 # unwanted contact is reported too), replaying the last command, then stop
                 now = time.perf_counter()

@@ -312,6 +312,16 @@ class WholeBody(Strict):
         return self.upper_arms if segment.endswith("upper_arm") else self.forearms
 
 
+class StateEntry(BaseModel):
+    """A state of the scenario's machine: its type (``base``) and that type's parameters (checked against the
+    type's own model when the scenario is loaded; the reference lists each type's)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    base: str = Field(description="the state type: Init, Track, Stabilize, Release, Done, Failed, Hold, Posture "
+                      "or an installed plugin's (entry-point group mcret.states)")
+
+
 class Event(Strict):
     """A contact change η = (link, surface, t, type)."""
 
@@ -426,6 +436,8 @@ class Scenario(Strict):
         gain_profiles: reusable gain blocks, referenced by name from ``gains``.
         gains: gains per phase, or the name of a profile in ``gain_profiles``.
         whole_body: follow the person's torso, head and arm segments as well (a recorded motion only).
+        states: the machine's extra or replaced states (type and parameters).
+        transitions: the machine's extra or replacing ``[from, output, to(, action)]`` rows.
         events: contact changes η = (link, surface, t, enter/leave), in time order, ``auto`` or ``online``.
         stabilize: contact stabilisation: t_ε, the "contact positioned" criterion, force hand-off.
         release: before a contact is removed, the CoM moves over the support that remains.
@@ -453,6 +465,12 @@ class Scenario(Strict):
     whole_body: bool | WholeBody = Field(False, description=(
         "follow the person's torso, head and arm segments too (a recorded motion only): true for the default "
         "gains, or a block of gains per group"))
+    states: dict[str, StateEntry] = Field(default_factory=dict, description=(
+        "extra or replaced states of the machine by name (default: Algorithm 1's Init, Track, Stabilize, "
+        "Release, Done, Failed)"))
+    transitions: list[list[str]] = Field(default_factory=list, description=(
+        "[from, output, to] or [from, output, to, action] rows; a row replaces the default row with the same "
+        "[from, output]"))
     events: list[Event] | Literal["auto", "online"] = Field(
         default_factory=list, description="the contact changes; auto: extracted from the motion file; online: "
         "detected while a live stream comes in")

@@ -6,7 +6,10 @@ A state leaves no task behind: everything it adds through :meth:`State.add_task`
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
+from pydantic import BaseModel
 
 from mcret.states.context import Context, GainSet
 from mcret.tasks.base import Task
@@ -16,12 +19,34 @@ LIFT_OFF = 0.03  # [m] a released link keeps facing its surface until it is this
 
 
 class State:
-    """Base class of the machine's states."""
+    """Base class of the machine's states (a *state type*; a scenario's ``states:`` block names instances).
+
+    Class attributes:
+        outputs: every output :meth:`run` may return (the transition table is checked against them).
+        Params: the pydantic model of the type's parameters in a scenario's ``states:`` entry (None: none).
+        terminal: a state the machine ends in (no transition leaves it).
+        failure: a terminal state that means the run failed.
+    """
 
     name = "State"
+    outputs: ClassVar[tuple[str, ...]] = ()
+    Params: ClassVar[type[BaseModel] | None] = None
+    terminal: ClassVar[bool] = False
+    failure: ClassVar[bool] = False
 
-    def __init__(self) -> None:
+    def __init__(self, params: BaseModel | None = None) -> None:
         self._added: list[str] = []
+        self.params = params
+
+    @classmethod
+    def check(cls, params: BaseModel | None, joint_names: list[str]) -> list[tuple[tuple[str | int, ...], str]]:
+        """Problems of a state's parameters that need the robot (its joint names): (field path, message)."""
+        return []
+
+    def report(self, ctx: Context) -> dict[str, object]:
+        """Figures of the step that just completed, for the executed-event record (a transition's action
+        reads them from the state it leaves)."""
+        return {}
 
     def start(self, ctx: Context) -> None:
         """Configure the stack when the state becomes active."""
@@ -56,8 +81,8 @@ SEGMENT_RAMP = 1.0  # [s] an arm's whole-body tasks take this long to come back 
 class TrackingState(State):
     """A state that tracks the human reference with the free (E2) links (eq. 9, tracking gains)."""
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, params: BaseModel | None = None) -> None:
+        super().__init__(params)
         self.trackers: dict[str, PositionTask] = {}
         self.lift_normals: dict[str, ContactNormalTask] = {}
         self.segment_tasks: dict[str, Task] = {}

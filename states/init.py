@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+from pydantic import BaseModel
 
 from mcret.robots.state import RobotState
 from mcret.states.balance import enter_dynamic_mode
@@ -26,9 +27,10 @@ class Init(State):
     """
 
     name = "Init"
+    outputs = ("initialized", "fail")
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, params: BaseModel | None = None) -> None:
+        super().__init__(params)
         self.phase = "lifter"
         self.link_tasks: dict[str, PositionTask] = {}
         self.elapsed = 0.0

@@ -11,6 +11,7 @@ stands at t_j until the CoM ground projection is ``com_margin`` inside that poly
 from __future__ import annotations
 
 import numpy as np
+from pydantic import BaseModel
 
 from mcret.states.balance import finish_release, update_com_target
 from mcret.states.base import TrackingState
@@ -26,9 +27,10 @@ class Release(TrackingState):
     """
 
     name = "Release"
+    outputs = ("balanced", "released", "fail")
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, params: BaseModel | None = None) -> None:
+        super().__init__(params)
         self.link = ""
         self.handing_off = False
         self.waited = 0.0
@@ -49,6 +51,10 @@ class Release(TrackingState):
         margin = signed_margin(ctx.state.com[:2], ctx.support_hull(exclude=self.link))
         speed = float(np.linalg.norm(ctx.state.com_velocity[:2]))
         return margin >= ctx.release.com_margin and speed <= ctx.release.com_speed, margin, speed
+
+    def report(self, ctx: Context) -> dict[str, object]:
+        """The release just made: the CoM margin [m] inside the remaining support and the pause [s]."""
+        return {"com_margin_m": self.margin, "release_pause_s": round(self.waited, 6)}
 
     def run(self, ctx: Context) -> str | None:
         """Balance first (clock at t_j), then wait until the hand-off is over."""

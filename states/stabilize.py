@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from pydantic import BaseModel
 
 from mcret.states.base import TrackingState
 from mcret.states.context import Context
@@ -26,9 +27,10 @@ class Stabilize(TrackingState):
     """
 
     name = "Stabilize"
+    outputs = ("positioned", "cancelled", "fail")
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, params: BaseModel | None = None) -> None:
+        super().__init__(params)
         self.link = ""
         self.surface = ""
         self.target = np.zeros(3)
@@ -134,6 +136,13 @@ class Stabilize(TrackingState):
             ctx.failure_reason = message
             return "fail"
         return None
+
+    def report(self, ctx: Context) -> dict[str, object]:
+        """The placement just made: its distance [m] and angle [deg] from x_surf, and how long the clock
+        was paused for it [s]."""
+        _, distance, angle = self.positioned(ctx)
+        return {"placement_error_m": distance, "placement_angle_deg": angle,
+                "stabilize_pause_s": round(self.waited, 6)}
 
     def teardown(self, ctx: Context) -> None:
         """Remove the state's tasks; the clock runs again. A link that was let touch its surface and did not get

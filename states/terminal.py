@@ -11,12 +11,15 @@ class Done(State):
     """The motion is over."""
 
     name = "Done"
+    terminal = True
 
 
 class Failed(State):
     """Something went wrong: drop the tracking, hold the current link positions and posture."""
 
     name = "Failed"
+    terminal = True
+    failure = True
 
     def start(self, ctx: Context) -> None:
         """Freeze every free link where it is (the balance tasks stay)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pydantic import BaseModel
+
 from mcret.states.balance import update_com_target
 from mcret.states.base import TrackingState
 from mcret.states.context import ContactEvent, Context
@@ -21,9 +23,10 @@ class Track(TrackingState):
     """
 
     name = "Track"
+    outputs = ("approach", "leave", "end", "fail")
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, params: BaseModel | None = None) -> None:
+        super().__init__(params)
         self.prealigning: ContactNormalTask | None = None
 
     def start(self, ctx: Context) -> None:
