@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 from scenario_factory import reach_table_scenario, scenario_dict, write
 
 from mcret.backends.registry import available_backends, make_backend
@@ -54,11 +55,31 @@ def test_table_scenario_on_pybullet(tmp_path: Path, name: str) -> None:
     assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values())
     assert m["slip_m"]["right_foot"] <= 0.005 and m["slip_m"]["left_foot"] <= 0.005
     assert m["com_margin"]["ticks_outside"] == 0 and m["com_margin"]["min_m"] > 0
+    if name == "table":  # whole-body tracking (issue 13): torso and head within 10°, free upper arms within 15°
+        seg = m["segments"]
+        assert seg["torso"]["all_rms_deg"] <= 10 and seg["head"]["all_rms_deg"] <= 10
+        assert seg["right_upper_arm"]["tracked_rms_deg"] <= 15 and seg["left_upper_arm"]["tracked_rms_deg"] <= 15
     log = np.load(tmp_path / "run" / "log.npz")
     assert len(log["time"]) == s["ticks"]
     # the simulator carried the robot: feet forces sum to its weight while standing still at the end
     weight = 62.4 * 9.81
     assert abs(log["sim_normal_force"][-1].sum() - weight) < 0.1 * weight
+
+
+@scenario_runs
+def test_a_hold_inserted_between_init_and_track(tmp_path: Path) -> None:
+    """Issue 14: table.yaml's content with a 1 s Hold state between Init and Track: the same 6 events."""
+    data = yaml.safe_load(TABLE.read_text())
+    data["motion"]["file"] = str(TABLE.parent / data["motion"]["file"])
+    data["states"] = {"Rest": {"base": "Hold", "duration": 1.0}}
+    data["transitions"] = [["Init", "initialized", "Rest"], ["Rest", "done", "Track", "start_clock"]]
+    path = tmp_path / "table_hold.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["states_visited"][:3] == ["Init", "Rest", "Track"]
+    assert s["all_events_executed"] and [(e["link"], e["type"]) for e in s["events_executed"]] == SIX
 
 
 @scenario_runs

@@ -1,0 +1,124 @@
+"""State types alone and in a scenario's machine: Hold, Posture and Failed on a minimal standing robot (their
+outputs, timeouts, and that they leave no task behind), and a Hold inserted between Init and Track."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scenario_factory import scenario_dict, write
+
+from mcret.fsm.controller import build_controller
+from mcret.fsm.loader import load_scenario
+from mcret.robots import load_robot
+from mcret.states.context import Context
+from mcret.states.hold import Hold, HoldParams
+from mcret.states.posture import Posture, PostureParams
+from mcret.states.registry import available_state_types, state_type
+from mcret.states.terminal import Failed
+
+DT = 0.005
+
+
+def _standing(tmp_path, **extra) -> tuple[Context, object]:
+    """A controller ticked through Init until the robot stands on its feet (the balance layer set)."""
+    loaded = load_scenario(write(tmp_path, scenario_dict([], end=5.0, **extra)))
+    ctrl = build_controller(loaded, load_robot("jvrc1"))
+    ctx, machine = ctrl.ctx, ctrl.machine
+    for _ in range(int(20 / DT)):
+        machine.tick()
+        ctx.lower_request = False
+        if machine.state != "Init":
+            break
+    assert not ctx.on_lifter or machine.state != "Init"
+    return ctx, machine
+
+
+def _integrate(ctx: Context) -> None:
+    """One kinematic step of the shared stack's solution (what the kinematic backend does)."""
+    from mcret.robots.state import integrate
+
+    sol = ctx.stack.solve(ctx.state)
+    q, v = integrate(ctx.robot.model, ctx.state.q, ctx.state.v, sol.qdd, DT)
+    ctx.state.update(q, v)
+
+
+def _run_alone(ctx: Context, state, seconds: float) -> tuple[str | None, float]:
+    before = set(ctx.stack.tasks)
+    state.start(ctx)
+    added = set(ctx.stack.tasks) - before
+    out, t = None, 0.0
+    while t < seconds and out is None:
+        out = state.run(ctx)
+        _integrate(ctx)
+        t += DT
+    state.teardown(ctx)
+    assert set(ctx.stack.tasks) == before, "the state left tasks behind"
+    assert added, "the state added no task"
+    return out, t
+
+
+def test_builtin_and_plugin_types_are_listed() -> None:
+    types = available_state_types()
+    for name in ("Init", "Track", "Stabilize", "Release", "Done", "Failed", "Hold", "Posture"):
+        assert state_type(name).__name__ == name and name in types
+
+
+def test_hold_outputs_done_after_its_duration_and_keeps_the_hands(tmp_path) -> None:
+    ctx, machine = _standing(tmp_path)
+    machine.current.teardown(ctx)  # the machine's own state out of the way: the Hold alone on the stack
+    hands = {n: ctx.state.frame_pose(ctx.links[n].frame_id).translation.copy() for n in ("right_hand", "left_hand")}
+    hold = Hold(HoldParams(duration=0.4))
+    out, t = _run_alone(ctx, hold, 2.0)
+    assert out == "done" and t == pytest.approx(0.4, abs=DT + 1e-9)
+    for n, p in hands.items():
+        assert np.linalg.norm(ctx.state.frame_pose(ctx.links[n].frame_id).translation - p) < 0.005
+
+
+def test_posture_reaches_a_given_posture_or_fails_at_its_timeout(tmp_path) -> None:
+    ctx, machine = _standing(tmp_path)
+    machine.current.teardown(ctx)
+    elbow = ctx.robot.joint_index("R_ELBOW_P")
+    posture = Posture(PostureParams(posture={"R_ELBOW_P": -1.2}, tolerance_deg=2.0, timeout=6.0))
+    out, _ = _run_alone(ctx, posture, 8.0)
+    assert out == "reached"
+    assert abs(ctx.state.q[7 + elbow] + 1.2) <= math.radians(2.0)
+    beyond = ctx.robot.model.lowerPositionLimit[7 + elbow] - 0.3  # below the joint's limit: never reached
+    stuck = Posture(PostureParams(posture={"R_ELBOW_P": float(beyond)}, timeout=0.5))
+    out, t = _run_alone(ctx, stuck, 2.0)
+    assert out == "fail" and t == pytest.approx(0.5, abs=2 * DT)
+    assert ctx.failure_reason is not None and "not reached" in ctx.failure_reason
+
+
+def test_failed_holds_the_free_links_and_is_terminal(tmp_path) -> None:
+    ctx, machine = _standing(tmp_path)
+    machine.current.teardown(ctx)
+    failed = Failed()
+    assert failed.terminal and failed.failure and failed.outputs == ()
+    before = set(ctx.stack.tasks)
+    failed.start(ctx)
+    assert {f"{n}/hold" for n in ctx.E2} <= set(ctx.stack.tasks) - before
+    assert failed.run(ctx) is None
+    failed.teardown(ctx)
+    assert set(ctx.stack.tasks) == before
+
+
+def test_a_hold_between_init_and_track_runs_in_the_machine(tmp_path) -> None:
+    states = {"Rest": {"base": "Hold", "duration": 0.5}}
+    rows = [["Init", "initialized", "Rest"], ["Rest", "done", "Track", "start_clock"]]
+    loaded = load_scenario(write(tmp_path, scenario_dict([], end=1.0, states=states, transitions=rows)))
+    assert loaded.machine.types["Rest"] == "Hold"
+    ctrl = build_controller(loaded, load_robot("jvrc1"))
+    ctx, machine = ctrl.ctx, ctrl.machine
+    rest_ticks = 0
+    for _ in range(int(40 / DT)):
+        machine.tick()
+        ctx.lower_request = False
+        rest_ticks += machine.state == "Rest"
+        if machine.state == "Rest":
+            assert not ctx.clock.running  # the clock starts on the way out of Rest (start_clock)
+        if machine.finished:
+            break
+    assert machine.history == ["Init", "Rest", "Track", "Done"]
+    assert rest_ticks * DT == pytest.approx(0.5, abs=2 * DT)
