@@ -9,7 +9,7 @@ import pinocchio as pin
 
 from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.fsm.machine import RetargetingMachine
-from mcret.fsm.scenario import FileMotion, Gain, Scenario, StreamMotion
+from mcret.fsm.scenario import FileMotion, Scenario, StreamMotion
 from mcret.fsm.whole_body import robot_segments, segment_references
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
@@ -18,30 +18,11 @@ from mcret.states.base import State
 from mcret.states.context import (
     ContactEvent,
     Context,
-    GainSet,
     LinkRuntime,
-    PhaseGains,
     References,
-    ReleaseParams,
-    StabilizeParams,
 )
 from mcret.tasks.collision import CollisionAvoidance, box
 from mcret.tasks.stack import TaskStack
-
-
-def _gain(g: Gain) -> GainSet:
-    return GainSet(g.stiffness, g.weight, g.damping, g.max_error)
-
-
-def phase_gains(s: Scenario) -> PhaseGains:
-    """The scenario's gains as plain numbers."""
-    g = s.resolved_gains()
-    st = g.stabilize
-    return PhaseGains(init=_gain(g.init), track=_gain(g.track), stabilize=_gain(st),
-                      normal=GainSet(st.normal_stiffness or st.stiffness, st.normal_weight),
-                      com=_gain(g.com), posture=_gain(g.posture), init_posture=_gain(g.init_posture),
-                      base_orientation=_gain(g.base_orientation) if g.base_orientation else None,
-                      com_height=g.com_height)
 
 
 @dataclass
@@ -110,14 +91,9 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
     hs = robot.module.half_sitting.base
     nominal = pin.SE3(pin.rpy.rpyToMatrix(np.asarray(hs.rpy, dtype=float)), np.asarray(hs.xyz, dtype=float))
     ctx = Context(robot=robot, state=state, stack=stack, scene=scene, references=refs, links=links,
-                  events=events, gains=phase_gains(s),
-                  stabilize=StabilizeParams(s.stabilize.t_epsilon, s.stabilize.completion.distance,
-                                            s.stabilize.completion.angle_deg, s.stabilize.completion.timeout,
-                                            s.stabilize.handoff, s.stabilize.completion.touch,
-                                            s.stabilize.completion.press, s.stabilize.prealign),
-                  init=s.init, mu=s.mu, dt=s.dt,
-                  collisions=collisions, nominal_base=nominal,
-                  release=ReleaseParams(s.release.com_margin, s.release.com_speed, s.release.timeout))
+                  events=events, gains=s.resolved_gains(),
+                  stabilize=s.stabilize, init=s.init, mu=s.mu, dt=s.dt, collisions=collisions, nominal_base=nominal,
+                  release=s.release)
     spec = s.resolved_whole_body()
     human_segments = segment_references(refs, spec)
     if spec is not None and human_segments is not None:

@@ -290,6 +290,13 @@ class Gains(Strict):
     com_height: float = Field(0.1, ge=0, description="weight of the CoM height (the standing height when put "
                               "down) relative to the CoM ground projection; 0: ground projection only")
 
+    @property
+    def normal(self) -> Gain:
+        """The contact-normal tasks' gain: the stabilisation gain's normal stiffness (or its stiffness) and
+        normal weight."""
+        st = self.stabilize
+        return Gain(stiffness=st.normal_stiffness or st.stiffness, weight=st.normal_weight)
+
 
 class WholeBody(Strict):
     """Whole-body tracking: the robot's torso and head orientations and its upper-arm and forearm directions

@@ -11,7 +11,8 @@ from typing import ClassVar
 import numpy as np
 from pydantic import BaseModel
 
-from mcret.states.context import Context, GainSet
+from mcret.fsm.scenario import Gain
+from mcret.states.context import Context
 from mcret.tasks.base import Task
 from mcret.tasks.link import ContactNormalTask, PositionTask
 
@@ -89,7 +90,7 @@ class TrackingState(State):
 
     def start_tracking(self, ctx: Context, skip: tuple[str, ...] = ()) -> None:
         """Add a world-position tracking task for every free, tracked link not in ``skip``."""
-        g: GainSet = ctx.gains.track
+        g: Gain = ctx.gains.track
         self.trackers = {}
         for name in ctx.E2:
             link = ctx.links[name]

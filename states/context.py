@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from mcret.fsm.scenario import InitSpec
+from mcret.fsm.scenario import Gains, InitSpec, ReleaseSpec, StabilizeSpec
 from mcret.motion.references import References, SegmentSource
 from mcret.robots.model import RobotModel, Surface
 
@@ -71,54 +71,6 @@ class Clock:
 
 
 @dataclass
-class StabilizeParams:
-    """Stabilisation settings (see the scenario's ``stabilize`` block)."""
-
-    t_epsilon: float
-    distance: float
-    angle_deg: float
-    timeout: float
-    handoff: float
-    touch: float = 0.002
-    press: float = 0.01
-    prealign: float = 1.0
-
-
-@dataclass
-class ReleaseParams:
-    """Balance before a release (see the scenario's ``release`` block)."""
-
-    com_margin: float = 0.05
-    com_speed: float = 0.05
-    timeout: float = 3.0
-
-
-@dataclass
-class GainSet:
-    """Stiffness [1/s²] and weight of one task family (damping 2√K unless given)."""
-
-    stiffness: float
-    weight: float
-    damping: float | None = None
-    max_error: float | None = None
-
-
-@dataclass
-class PhaseGains:
-    """Gains of every phase."""
-
-    init: GainSet
-    track: GainSet
-    stabilize: GainSet
-    normal: GainSet
-    com: GainSet
-    posture: GainSet
-    init_posture: GainSet
-    base_orientation: GainSet | None
-    com_height: float = 0.1
-
-
-@dataclass
 class Context:
     """Everything a state may read or configure during a tick."""
 
@@ -129,13 +81,13 @@ class Context:
     references: References
     links: dict[str, LinkRuntime]
     events: list[ContactEvent]
-    gains: PhaseGains
-    stabilize: StabilizeParams
+    gains: Gains
+    stabilize: StabilizeSpec
     init: InitSpec
     mu: float
     dt: float
     collisions: CollisionAvoidance | None = None
-    release: ReleaseParams = field(default_factory=ReleaseParams)
+    release: ReleaseSpec = field(default_factory=ReleaseSpec)
     clock: Clock = field(default_factory=Clock)
     next_event: int = 0
     control_time: float = 0.0

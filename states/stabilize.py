@@ -82,8 +82,8 @@ class Stabilize(TrackingState):
         distance = float(np.hypot(np.linalg.norm(in_plane), max(height, 0.0)))
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
         angle = math.degrees(math.acos(phi))
-        touching = height <= ctx.stabilize.touch
-        ok = distance <= ctx.stabilize.distance and angle <= ctx.stabilize.angle_deg and touching
+        touching = height <= ctx.stabilize.completion.touch
+        ok = distance <= ctx.stabilize.completion.distance and angle <= ctx.stabilize.completion.angle_deg and touching
         return ok, distance, angle
 
     def run(self, ctx: Context) -> str | None:
@@ -97,16 +97,16 @@ class Stabilize(TrackingState):
         self.update_tracking(ctx)
         assert self.position_task is not None and self.normal_task is not None
         phi = float(np.clip(self.normal_task.value(ctx.state)[0], -1.0, 1.0))
-        aligned = 2.0 * ctx.stabilize.angle_deg
+        aligned = 2.0 * ctx.stabilize.completion.angle_deg
         angle_now = math.degrees(math.acos(phi))
         here = ctx.state.frame_pose(self.position_task.frame_id).translation
         offset = here - self.target
         in_plane = float(np.linalg.norm(offset - self.normal * (offset @ self.normal)))
-        if self.descending and in_plane > ctx.stabilize.distance:
+        if self.descending and in_plane > ctx.stabilize.completion.distance:
             # slid off x_surf on the way down (a corner touched first and friction dragged it): hover above
             # x_surf again and re-centre; the damper pair stays off, the link may already be touching
             self.descending = False
-        if not self.descending and angle_now <= aligned and in_plane <= 0.5 * ctx.stabilize.distance:
+        if not self.descending and angle_now <= aligned and in_plane <= 0.5 * ctx.stabilize.completion.distance:
             # turned and above x_surf, with half the tolerance left for sliding on the way down: go straight
             # down (once touching, friction would stop any sliding)
             self.descending = True
@@ -117,7 +117,8 @@ class Stabilize(TrackingState):
             # on it, at the surface itself (without a simulator nothing stops a pressing link, and pressing one
             # end of the surface in tilts it)
             on_it = float(offset @ self.normal) <= 0.0
-            self.position_task.set_target(self.target - self.normal * (0.0 if on_it else ctx.stabilize.press))
+            press = 0.0 if on_it else ctx.stabilize.completion.press
+            self.position_task.set_target(self.target - self.normal * press)
         else:
             lift = max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)), 0.3)
             self.position_task.set_target(self.target + self.normal * self.approach * lift)
@@ -127,8 +128,8 @@ class Stabilize(TrackingState):
             return "cancelled"
         if ok and ctx.clock.paused:
             return "positioned"
-        if self.waited > ctx.stabilize.timeout:
-            message = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.timeout} s "
+        if self.waited > ctx.stabilize.completion.timeout:
+            message = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.completion.timeout} s "
                        f"after t = {event.t} s (distance {distance * 1000:.1f} mm, angle {angle:.1f}°)")
             if ctx.live:  # the person moves on: skip this contact rather than stop
                 ctx.skip_reason = message
