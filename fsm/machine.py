@@ -19,7 +19,7 @@ from mcret.errors import InputError
 from mcret.fsm.whole_body import BlendedSegments
 from mcret.motion.blend import BlendedReferences
 from mcret.states.balance import add_contact, release_contact
-from mcret.states.base import State
+from mcret.states.base import Request, State
 from mcret.states.context import Context
 from mcret.states.registry import available_state_types, state_type
 
@@ -267,17 +267,20 @@ class RetargetingMachine:
         """True in a terminal state that means the run failed (Failed)."""
         return self.current.terminal and self.current.failure
 
-    def tick(self) -> None:
-        """Run the active state once; fire the output it returns; advance the tracking clock."""
+    def tick(self) -> Request | None:
+        """Run the active state once; fire the output it returns, or hand its request to the caller; advance
+        the tracking clock."""
         self.start()
         if self.finished:  # time still passes (a failed run is watched a little longer), no state runs
             self.ctx.control_time += self.ctx.dt
-            return
+            return None
         output = self.current.run(self.ctx)
-        if output is not None:
+        request = output if isinstance(output, Request) else None
+        if isinstance(output, str):
             self.fire(output)
         self.ctx.clock.advance(self.ctx.dt)
         self.ctx.control_time += self.ctx.dt
+        return request
 
     def abort(self, reason: str) -> None:
         """Go to Failed from any active state, recording why."""

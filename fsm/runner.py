@@ -34,6 +34,7 @@ from mcret.fsm.whole_body import BlendedSegments
 from mcret.motion.segments import segment_error_deg
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
+from mcret.states.base import LOWER
 from mcret.tasks.solver import QPError
 from mcret.tasks.support import signed_margin
 
@@ -348,11 +349,10 @@ class Runner:
             if self.live is not None:
                 self.live.before_tick()
             clock_was_running = ctx.clock.running
-            machine.tick()
+            request = machine.tick()
             if not clock_was_running and ctx.clock.running and self.live is not None:  # tracking starts
                 self.live.announce()
-            if ctx.lower_request:  # Init asks to be put on the ground
-                ctx.lower_request = False
+            if request is LOWER:  # the robot is to be put on the ground
                 q_down = grounded_configuration(self.controller, ctx.state.q)
                 backend.lower(q_down)
                 self.q_cmd, self.v_cmd = q_down, np.zeros(robot.nv)

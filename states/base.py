@@ -6,7 +6,8 @@ A state leaves no task behind: everything it adds through :meth:`State.add_task`
 
 from __future__ import annotations
 
-from typing import ClassVar
+from dataclasses import dataclass
+from typing import ClassVar, Literal
 
 import numpy as np
 from pydantic import BaseModel
@@ -17,6 +18,17 @@ from mcret.tasks.base import Task
 from mcret.tasks.link import ContactNormalTask, PositionTask
 
 LIFT_OFF = 0.03  # [m] a released link keeps facing its surface until it is this far from it
+
+
+@dataclass(frozen=True)
+class Request:
+    """What a state asks of the runner instead of an output (the machine hands it over, no transition fires):
+    ``lower`` puts the robot, hanging on the lifter, down on the ground before the next tick."""
+
+    kind: Literal["lower"]
+
+
+LOWER = Request("lower")
 
 
 class State:
@@ -52,8 +64,9 @@ class State:
     def start(self, ctx: Context) -> None:
         """Configure the stack when the state becomes active."""
 
-    def run(self, ctx: Context) -> str | None:
-        """One control tick; return the output that triggers a transition, or None."""
+    def run(self, ctx: Context) -> str | Request | None:
+        """One control tick; return the output that triggers a transition, a :class:`Request` to the runner,
+        or None."""
         return None
 
     def teardown(self, ctx: Context) -> None:

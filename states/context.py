@@ -97,7 +97,6 @@ class Context:
     cancel_event: bool = False  # live: the next event's contact is over before the robot made it
     skip_reason: str | None = None
     hovering: dict[str, str] = field(default_factory=dict)  # live: link → surface of a skipped contact
-    lower_request: bool = False
     failure_reason: str | None = None
     executed: list[dict[str, object]] = field(default_factory=list)
     released_at: dict[str, float] = field(default_factory=dict)

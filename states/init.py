@@ -9,7 +9,7 @@ from pydantic import BaseModel
 
 from mcret.robots.state import RobotState
 from mcret.states.balance import enter_dynamic_mode
-from mcret.states.base import State
+from mcret.states.base import LOWER, Request, State
 from mcret.states.context import Context
 from mcret.tasks.link import ContactNormalTask, PositionTask
 from mcret.tasks.whole_body import PostureTask
@@ -85,13 +85,14 @@ class Init(State):
             return "stalled"
         return "timeout" if self.elapsed > ctx.init.timeout else ""
 
-    def run(self, ctx: Context) -> str | None:
-        """Advance the initialisation; output ``initialized`` when standing and settled."""
+    def run(self, ctx: Context) -> str | Request | None:
+        """Advance the initialisation; ask to be put down when the posture has converged; output
+        ``initialized`` when standing and settled."""
         self.elapsed += ctx.dt
         if self.phase == "lifter":
             if self._lifter_done(ctx):
                 self.phase = "down"
-                ctx.lower_request = True  # the runner puts the robot down before the next tick
+                return LOWER  # the runner puts the robot down before the next tick
             return None
         if self.phase == "down":
             # the robot is on the ground: switch to the dynamic QP (13) with C ← E1, the free links held

@@ -42,7 +42,6 @@ def run_machine(tmp_path, events, end=10.0):
     for _ in range(int((end + 30) / DT)):
         before = machine.state
         machine.tick()
-        ctx.lower_request = False  # the runner would put the robot down here
         if machine.state != before and machine.state == "Stabilize":
             entered_at[ctx.next_event] = ctx.clock.t
         trace.append((machine.state, ctx.clock.t, ctx.clock.paused))
@@ -137,7 +136,6 @@ def test_release_waits_for_the_com_over_the_remaining_support(tmp_path):
     waiting = []
     for _ in range(3000):
         machine.tick()
-        ctx.lower_request = False
         if machine.state == "Release":
             com = ctx.stack.tasks["balance/com"]
             # the CoM aims at the centre of the feet alone while the hand still holds the table
@@ -179,7 +177,6 @@ def test_stabilize_timeout_fails_the_run(tmp_path):
     ctrl = build_controller(loaded, load_robot("jvrc1"))  # the real criterion: the hand never moves here
     for _ in range(2000):
         ctrl.machine.tick()
-        ctrl.ctx.lower_request = False
         if ctrl.machine.finished:
             break
     assert ctrl.machine.state == "Failed"
@@ -199,7 +196,6 @@ def test_live_skips_a_contact_it_cannot_make_instead_of_failing(tmp_path):
     cancelled = False
     for _ in range(3000):
         machine.tick()
-        ctx.lower_request = False
         left = machine.state == "Stabilize" and ctx.event is not None and ctx.event.link == "left_hand"
         if left and not cancelled:
             ctx.cancel_event = True  # what the runner does when the person leaves the surface again
@@ -231,7 +227,6 @@ def test_the_next_contact_link_turns_to_its_surface_from_t_j_minus_t_eps_minus_p
     seen: dict[str, list[tuple[float, str]]] = {"right_hand": [], "left_hand": []}
     for _ in range(int(40 / DT)):
         machine.tick()
-        ctx.lower_request = False
         for link, times in seen.items():
             if f"{link}/prealign" in ctx.stack.tasks:
                 times.append((ctx.clock.t, machine.state))
@@ -256,7 +251,6 @@ def test_every_declared_gain_reaches_its_task(tmp_path):
     seen: dict[str, object] = {}
     for _ in range(int(30 / DT)):
         machine.tick()
-        ctx.lower_request = False
         for name in ("init/posture", "balance/posture", "balance/base_orientation"):
             if name in ctx.stack.tasks:
                 seen.setdefault(name, ctx.stack.tasks[name])

@@ -28,7 +28,6 @@ def _standing(tmp_path, **extra) -> tuple[Context, object]:
     ctx, machine = ctrl.ctx, ctrl.machine
     for _ in range(int(20 / DT)):
         machine.tick()
-        ctx.lower_request = False
         if machine.state != "Init":
             break
     assert not ctx.on_lifter or machine.state != "Init"
@@ -114,7 +113,6 @@ def test_a_hold_between_init_and_track_runs_in_the_machine(tmp_path) -> None:
     rest_ticks = 0
     for _ in range(int(40 / DT)):
         machine.tick()
-        ctx.lower_request = False
         rest_ticks += machine.state == "Rest"
         if machine.state == "Rest":
             assert not ctx.clock.running  # the clock starts on the way out of Rest (start_clock)
