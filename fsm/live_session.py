@@ -95,7 +95,7 @@ class LiveSession:
             ev = ctx.events[k]
             if ev.link == link and ev.type == "enter":
                 if k == ctx.next_event and ctx.stabilizing == link:
-                    ctx.cancel_event = True  # Stabilize outputs "cancelled" at its next tick
+                    ev.ended = True  # Stabilize outputs "cancelled" at its next tick
                 else:
                     del ctx.events[k]
                     self.dropped += 1

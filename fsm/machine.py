@@ -327,14 +327,15 @@ class RetargetingMachine:
     def _skip_event(self) -> None:
         ev = self.ctx.event
         assert ev is not None
+        report = self.current.report(self.ctx)  # why the state gave the contact up
+        ended = bool(report.pop("ended", ev.ended))
         self._record("enter")
-        self.ctx.executed[-1].update({"skipped": True, "reason": self.ctx.skip_reason})
-        self.ctx.skip_reason = None
+        self.ctx.executed[-1].update(report)
         # the link may be touching the surface: treat it as just released (it lifts off facing the surface,
         # its damper pair comes back once clear)
         self.ctx.released_at[ev.link] = self.ctx.control_time
         self.ctx.lifting[ev.link] = ev.surface
-        if not self.ctx.cancel_event:  # timed out while the person still touches: hover until they leave
+        if not ended:  # timed out while the person still touches: hover until they leave
             self.ctx.hovering[ev.link] = ev.surface
 
     def _remove_contact(self) -> None:

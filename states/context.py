@@ -48,12 +48,18 @@ class LinkRuntime:
 
 @dataclass
 class ContactEvent:
-    """η = (link, surface, t, type)."""
+    """η = (link, surface, t, type).
+
+    Attributes:
+        ended: live: the person's contact is over already (set by the live session on an enter event the
+            robot has not made yet; Stabilize then gives it up).
+    """
 
     link: str
     surface: str
     t: float
     type: str
+    ended: bool = False
 
 
 @dataclass
@@ -94,8 +100,6 @@ class Context:
     nominal_base: pin.SE3 = field(default_factory=pin.SE3.Identity)
     on_lifter: bool = True
     live: bool = False  # the motion streams in: time cannot wait, an event the robot cannot make is skipped
-    cancel_event: bool = False  # live: the next event's contact is over before the robot made it
-    skip_reason: str | None = None
     hovering: dict[str, str] = field(default_factory=dict)  # live: link → surface of a skipped contact
     failure_reason: str | None = None
     executed: list[dict[str, object]] = field(default_factory=list)

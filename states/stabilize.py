@@ -33,6 +33,7 @@ class Stabilize(TrackingState):
         super().__init__(params)
         self.link = ""
         self.surface = ""
+        self.skip_reason: str | None = None
         self.target = np.zeros(3)
         self.waited = 0.0
         self.approach = 0.03
@@ -47,6 +48,7 @@ class Stabilize(TrackingState):
         event = ctx.event
         assert event is not None and event.type == "enter"
         self.link, self.surface = event.link, event.surface
+        self.skip_reason = None
         link = ctx.links[event.link]
         surface = ctx.surface(event.surface)
         reference, _, _ = ctx.reference(event.link, event.t)
@@ -123,8 +125,9 @@ class Stabilize(TrackingState):
             lift = max(float(np.clip((angle_now - aligned) / (20.0 - aligned), 0.0, 1.0)), 0.3)
             self.position_task.set_target(self.target + self.normal * self.approach * lift)
         ok, distance, angle = self.positioned(ctx)
-        if ctx.cancel_event:  # live: the person has already left the surface again
-            ctx.skip_reason = f"the {event.link} contact ended before it was positioned"
+        self.skip_reason = None
+        if event.ended:  # live: the person has already left the surface again
+            self.skip_reason = f"the {event.link} contact ended before it was positioned"
             return "cancelled"
         if ok and ctx.clock.paused:
             return "positioned"
@@ -132,7 +135,7 @@ class Stabilize(TrackingState):
             message = (f"contact {event.link} on {event.surface} not positioned {ctx.stabilize.completion.timeout} s "
                        f"after t = {event.t} s (distance {distance * 1000:.1f} mm, angle {angle:.1f}°)")
             if ctx.live:  # the person moves on: skip this contact rather than stop
-                ctx.skip_reason = message
+                self.skip_reason = message
                 return "cancelled"
             ctx.failure_reason = message
             return "fail"
@@ -141,6 +144,9 @@ class Stabilize(TrackingState):
     def report(self, ctx: Context) -> dict[str, object]:
         """The placement just made: its distance [m] and angle [deg] from x_surf, and how long the clock
         was paused for it [s]."""
+        if self.skip_reason is not None:  # given up (live): why, and whether the person still touches
+            event = ctx.event
+            return {"skipped": True, "reason": self.skip_reason, "ended": bool(event is not None and event.ended)}
         _, distance, angle = self.positioned(ctx)
         return {"placement_error_m": distance, "placement_angle_deg": angle,
                 "stabilize_pause_s": round(self.waited, 6)}
@@ -154,4 +160,3 @@ class Stabilize(TrackingState):
         self.pair_disabled = False
         ctx.clock.paused = False
         ctx.stabilizing = None
-        ctx.cancel_event = False

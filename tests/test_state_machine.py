@@ -198,7 +198,7 @@ def test_live_skips_a_contact_it_cannot_make_instead_of_failing(tmp_path):
         machine.tick()
         left = machine.state == "Stabilize" and ctx.event is not None and ctx.event.link == "left_hand"
         if left and not cancelled:
-            ctx.cancel_event = True  # what the runner does when the person leaves the surface again
+            ctx.event.ended = True  # what the live session does when the person leaves the surface again
             cancelled = True
         if machine.finished:
             break
@@ -207,7 +207,8 @@ def test_live_skips_a_contact_it_cannot_make_instead_of_failing(tmp_path):
     first, second = ctx.executed
     assert first["skipped"] and "not positioned 0.2 s after" in first["reason"]
     assert second["skipped"] and second["reason"] == "the left_hand contact ended before it was positioned"
-    assert ctx.E1 == ["right_foot", "left_foot"] and not ctx.cancel_event
+    assert ctx.E1 == ["right_foot", "left_foot"]
+    assert "left_hand" not in ctx.hovering and "right_hand" in ctx.hovering  # the person still touched there
 
 
 def test_mermaid_lists_every_transition():
