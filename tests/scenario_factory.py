@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import yaml
@@ -61,3 +64,15 @@ def reach_table_scenario(tmp_path: Path) -> Path:
                                              {"t": 1.5, "xyz": [0.38, -0.22, 0.72]}]
     data["stabilize"] = {"t_epsilon": 0.5, "handoff": 0.05}
     return write(tmp_path, data)
+
+
+def install_example(example: Path, target: Path, dist: str) -> dict[str, str]:
+    """Build and install an example package of ``examples/`` into ``target`` (as pip puts it in site-packages)
+    and return an environment whose Python finds it; ``dist`` is its distribution name (with underscores)."""
+    build = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
+                            "--target", str(target), str(example)], capture_output=True, text=True, timeout=300)
+    assert build.returncode == 0, build.stderr
+    assert list(target.glob(f"{dist}-*.dist-info/entry_points.txt"))
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([str(target), env.get("PYTHONPATH", "")])
+    return env

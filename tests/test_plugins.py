@@ -5,27 +5,19 @@ and used by ``mcret run --backend servo``."""
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from scenario_factory import reach_table_scenario, scenario_dict, write
+from scenario_factory import install_example, reach_table_scenario, scenario_dict, write
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "mcret-servo-backend"
 
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
-    target = tmp_path_factory.mktemp("site")
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                            "--target", str(target), str(EXAMPLE)], capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr
-    assert list(target.glob("mcret_servo_backend-*.dist-info/entry_points.txt"))
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(target), env.get("PYTHONPATH", "")])
-    return env
+    return install_example(EXAMPLE, tmp_path_factory.mktemp("site"), "mcret_servo_backend")
 
 
 def test_out_of_tree_backend_is_discovered(installed: dict[str, str]) -> None:

@@ -5,27 +5,19 @@ scenario's ``states:`` block; an unknown ``base`` lists the installed state type
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
-from scenario_factory import scenario_dict, write
+from scenario_factory import install_example, scenario_dict, write
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "mcret-wave-state"
 
 
 @pytest.fixture(scope="module")
 def installed(tmp_path_factory: pytest.TempPathFactory) -> dict[str, str]:
-    target = tmp_path_factory.mktemp("site")
-    build = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                            "--target", str(target), str(EXAMPLE)], capture_output=True, text=True, timeout=300)
-    assert build.returncode == 0, build.stderr
-    assert list(target.glob("mcret_wave_state-*.dist-info/entry_points.txt"))
-    env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join([str(target), env.get("PYTHONPATH", "")])
-    return env
+    return install_example(EXAMPLE, tmp_path_factory.mktemp("site"), "mcret_wave_state")
 
 
 def _scenario(tmp_path: Path, base: str) -> Path:
