@@ -120,3 +120,116 @@ def test_a_hold_between_init_and_track_runs_in_the_machine(tmp_path) -> None:
             break
     assert machine.history == ["Init", "Rest", "Track", "Done"]
     assert rest_ticks * DT == pytest.approx(0.5, abs=2 * DT)
+
+
+def _ev(link: str, t: float, kind: str) -> dict:
+    return {"link": link, "surface": "table_top", "t": t, "type": kind}
+
+
+def _controller(tmp_path, events: list[dict], end: float = 6.0, **extra):
+    loaded = load_scenario(write(tmp_path, scenario_dict(events, end=end, **extra)))
+    return build_controller(loaded, load_robot("jvrc1"))
+
+
+def _run_to_output(ctx: Context, state, seconds: float, clock: bool = False) -> tuple[object, float]:
+    """Run a started state alone until it returns something; the clock advances if ``clock``."""
+    t = 0.0
+    while t < seconds:
+        out = state.run(ctx)
+        _integrate(ctx)
+        if clock:
+            ctx.clock.advance(DT)
+        ctx.control_time += DT
+        t += DT
+        if out is not None:
+            return out, t
+    return None, t
+
+
+def test_init_alone_asks_to_be_lowered_then_outputs_initialized(tmp_path) -> None:
+    from mcret.states.base import LOWER
+    from mcret.states.init import Init
+
+    ctx = _controller(tmp_path, []).ctx
+    init = Init()
+    init.start(ctx)
+    out, _ = _run_to_output(ctx, init, 20.0)
+    assert out is LOWER and ctx.on_lifter
+    out, _ = _run_to_output(ctx, init, 10.0)
+    assert out == "initialized" and not ctx.on_lifter
+    init.teardown(ctx)
+    assert all(name.startswith("balance/") for name in ctx.stack.tasks)  # only the balance layer stays
+
+
+def test_track_alone_outputs_approach_at_t_minus_t_epsilon_and_end_at_the_motion_end(tmp_path) -> None:
+    from mcret.states.track import Track
+
+    ctx = _standing_ctx(tmp_path, [_ev("right_hand", 2.0, "enter"), _ev("right_hand", 3.0, "leave")])
+    track = Track()
+    track.start(ctx)
+    out, _ = _run_to_output(ctx, track, 5.0, clock=True)
+    assert out == "approach" and ctx.clock.t == pytest.approx(2.0 - ctx.stabilize.t_epsilon, abs=DT + 1e-9)
+    track.teardown(ctx)
+    ctx.next_event = len(ctx.events)  # no event left: the end of the motion ends Track
+    track.start(ctx)
+    out, _ = _run_to_output(ctx, track, 10.0, clock=True)
+    assert out == "end" and ctx.clock.t >= ctx.references.end - 1e-9
+    track.teardown(ctx)
+    assert all(name.startswith("balance/") for name in ctx.stack.tasks)
+
+
+def test_stabilize_alone_times_out_or_gives_up_a_live_contact(tmp_path) -> None:
+    from mcret.states.stabilize import Stabilize
+
+    ctx = _standing_ctx(tmp_path, [_ev("right_hand", 0.5, "enter"), _ev("right_hand", 3.0, "leave")],
+                                 stabilize={"t_epsilon": 0.5, "handoff": 0.0, "completion": {"timeout": 0.3}})
+    stabilize = Stabilize()
+    stabilize.start(ctx)  # the reference stays at rest: the hand is never on the table
+    out, _ = _run_to_output(ctx, stabilize, 5.0, clock=True)
+    assert out == "fail" and "not positioned 0.3 s after t = 0.5 s" in (ctx.failure_reason or "")
+    assert ctx.clock.paused and ctx.clock.t == pytest.approx(0.5)
+    stabilize.teardown(ctx)
+    assert not ctx.clock.paused and ctx.stabilizing is None
+    assert all(name.startswith("balance/") for name in ctx.stack.tasks)
+    ctx.live, ctx.failure_reason = True, None
+    stabilize.start(ctx)
+    ctx.event.ended = True  # the person has left the surface again
+    out, _ = _run_to_output(ctx, stabilize, 1.0, clock=True)
+    assert out == "cancelled" and stabilize.report(ctx)["reason"] == "the right_hand contact ended before it " \
+                                                                     "was positioned"
+    stabilize.teardown(ctx)
+
+
+def test_release_alone_waits_for_the_com_then_hands_off(tmp_path) -> None:
+    from mcret.states.balance import add_contact
+    from mcret.states.release import Release
+
+    ctx = _standing_ctx(tmp_path, [_ev("right_hand", 0.5, "enter"), _ev("right_hand", 1.0, "leave")],
+                                 stabilize={"t_epsilon": 0.5, "handoff": 0.1})
+    add_contact(ctx, "right_hand", "table_top")  # as if placed: the leave event is next
+    ctx.next_event = 1
+    release = Release()
+    release.start(ctx)
+    out, _ = _run_to_output(ctx, release, 3.0)
+    assert out == "balanced" and release.report(ctx)["com_margin_m"] >= ctx.release.com_margin
+    from mcret.states.balance import release_contact
+
+    release_contact(ctx, "right_hand")  # the machine's remove_contact action
+    out, t = _run_to_output(ctx, release, 3.0)
+    assert out == "released" and t == pytest.approx(0.1, abs=3 * DT)  # the hand-off ticks, then the removal
+    assert "right_hand" not in ctx.stack.contacts and ctx.links["right_hand"].contact is None
+    release.teardown(ctx)
+    assert all(name.startswith("balance/") for name in ctx.stack.tasks)
+
+
+def _standing_ctx(tmp_path, events: list[dict], **extra) -> Context:
+    """A robot standing after Init (the machine stopped there), the clock started at 0."""
+    ctrl = _controller(tmp_path, events, **extra)
+    ctx, machine = ctrl.ctx, ctrl.machine
+    for _ in range(int(20 / DT)):
+        machine.tick()
+        if machine.state != "Init":
+            break
+    machine.current.teardown(ctx)
+    ctx.clock.t, ctx.clock.running = 0.0, True
+    return ctx
