@@ -12,8 +12,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
-from mcret.scene import Scene
 
 
 @dataclass

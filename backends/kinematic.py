@@ -13,9 +13,9 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.backends.base import BackendState, Command, ContactReading
+from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
-from mcret.scene import Scene
 
 
 class GeometricContacts:

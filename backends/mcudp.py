@@ -34,9 +34,9 @@ from mcret.backends.mcudp_protocol import (
     encode_control,
 )
 from mcret.backends.safety import CommandSafety
+from mcret.environment.scene import Scene
 from mcret.errors import InputError, RunFailed
 from mcret.robots.model import RobotModel
-from mcret.scene import Scene
 
 
 def hardware_joints(robot: RobotModel) -> list[str]:

@@ -25,9 +25,9 @@ import pinocchio as pin
 
 from mcret.backends.base import BackendState, Command, ContactReading
 from mcret.backends.urdf import simulator_urdf
+from mcret.environment.scene import Scene
 from mcret.errors import InputError
 from mcret.robots.model import RobotModel
-from mcret.scene import Scene
 
 
 @contextmanager

@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 
-from mcret.fsm.metrics import timing_stats
+from mcret.benchmarks.timing import timing_stats
 from mcret.robots import RobotModel, RobotState, load_robot
 from mcret.robots.state import integrate
 from mcret.tasks import (

@@ -206,7 +206,7 @@ def _run_one(item: Item, backend: str, out: Path) -> Outcome:
     folder = out / f"{item.name}-{backend}"
     t0 = time.perf_counter()
     code = subprocess.run(
-        [sys.executable, "-c", "import sys; from mcret.fsm.cli import main; sys.exit(main(sys.argv[1:]))",
+        [sys.executable, "-c", "import sys; from mcret.app.cli import main; sys.exit(main(sys.argv[1:]))",
          "run", str(item.path), "--backend", backend, "--out", str(folder), "--quiet"],
         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, timeout=900).returncode
     wall = time.perf_counter() - t0

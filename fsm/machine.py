@@ -16,12 +16,13 @@ from pydantic import BaseModel, ValidationError
 from transitions import Machine
 
 from mcret.errors import InputError
-from mcret.fsm.whole_body import BlendedSegments
 from mcret.motion.blend import BlendedReferences
+from mcret.scenario.loader import LoadedScenario, Problems
 from mcret.states.balance import add_contact, release_contact
 from mcret.states.base import Request, State
 from mcret.states.context import Context
 from mcret.states.registry import available_state_types, state_type
+from mcret.states.segments import BlendedSegments
 
 STATES = ("Init", "Track", "Stabilize", "Release", "Done", "Failed")  # Algorithm 1's, each of its own type
 ACTIVE = ("Init", "Track", "Stabilize", "Release")
@@ -166,6 +167,24 @@ def compile_spec(states: dict[str, tuple[str, dict[str, Any]]], rows: list[list[
     if not problems:
         problems += _graph_problems(types, classes, transitions, set(states))
     return MachineSpec(types, params, transitions), problems
+
+
+def compile_scenario(loaded: LoadedScenario, joint_names: list[str]) -> MachineSpec:
+    """A loaded scenario's machine (Algorithm 1's plus its ``states:``/``transitions:``).
+
+    Raises:
+        InputError: every problem of those blocks at once, each as ``file:line:col: path: message``.
+    """
+    s = loaded.scenario
+    spec, found = compile_spec({n: (e.base, dict(e.model_extra or {})) for n, e in s.states.items()}, s.transitions,
+                               joint_names)
+    problems = Problems(loaded.document)
+    for p in found:
+        problems.add(p.loc, p.message, key=p.near is not None and p.loc[-1] == p.near,
+                     near=[p.near] if p.near else None, among=list(p.among) if p.among else None)
+    if problems.messages:
+        raise InputError("\n".join(problems.messages))
+    return spec
 
 
 def _default_class(name: str) -> type[State] | None:

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcret.environment.scene import SceneSurface
 from mcret.motion.mapping import SmoothingSpec, smooth
-from mcret.scene import SceneSurface
 
 
 @dataclass(frozen=True)

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from mcret.environment.scene import SceneSurface
 from mcret.motion.events import ContactEvent, DetectionParams, _boundary_time, surface_distance
-from mcret.scene import SceneSurface
 
 
 @dataclass

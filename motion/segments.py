@@ -14,6 +14,7 @@ Both are turned by the person's heading (the yaw the link references are aligned
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -30,6 +31,17 @@ DIRECTIONS: dict[str, tuple[str, str]] = {
     "left_upper_arm": ("left_shoulder", "left_elbow"), "left_forearm": ("left_elbow", "left_wrist"),
 }
 SEGMENTS: tuple[str, ...] = (*FRAMES, *DIRECTIONS)
+ROBOT_FRAMES = {"torso": "chest", "head": "head"}  # frame segment → the robot skeleton role of its link
+
+
+def roles_needed(segments: Iterable[str]) -> list[str]:
+    """The robot skeleton roles (``skeleton:`` keys of a robot module) the given segments need."""
+    roles: list[str] = []
+    for name in segments:
+        for role in (ROBOT_FRAMES[name],) if name in FRAMES else DIRECTIONS[name]:
+            if role not in roles:
+                roles.append(role)
+    return roles
 SegmentKind = Literal["frame", "direction"]
 
 

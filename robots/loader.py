@@ -5,7 +5,7 @@ from __future__ import annotations
 from functools import lru_cache
 from pathlib import Path
 
-from mcret import config
+from mcret.documents import yaml_source as config
 from mcret.errors import UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import RobotModule

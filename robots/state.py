@@ -10,7 +10,7 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.robots.model import RobotModel
-from mcret.spatial import cross
+from mcret.robots.spatial import cross
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
 

@@ -12,7 +12,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import BaseModel
 
-from mcret.fsm.scenario import Gain
+from mcret.scenario.schema import Gain
 from mcret.states.context import Context
 from mcret.tasks.base import Task
 from mcret.tasks.link import ContactNormalTask, PositionTask

@@ -8,14 +8,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from mcret.fsm.scenario import Gains, InitSpec, ReleaseSpec, StabilizeSpec
 from mcret.motion.references import References, SegmentSource
 from mcret.robots.model import RobotModel, Surface
+from mcret.scenario.schema import Gains, InitSpec, ReleaseSpec, StabilizeSpec
 
 if TYPE_CHECKING:
-    from mcret.fsm.whole_body import RobotSegment
+    from mcret.states.segments import RobotSegment
+from mcret.environment.scene import Scene, SceneSurface
 from mcret.robots.state import RobotState
-from mcret.scene import Scene, SceneSurface
 from mcret.tasks.collision import CollisionAvoidance
 from mcret.tasks.stack import TaskStack
 from mcret.tasks.support import contact_support_polygon, polygon_centroid

@@ -31,8 +31,8 @@ import pinocchio as pin
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
+from mcret.robots.spatial import cross
 from mcret.robots.state import RobotState
-from mcret.spatial import cross
 
 _min_distance = operator.attrgetter("min_distance")
 BROAD_PHASE_MARGIN = 0.05  # [m] a pair is evaluated exactly when its bound is within d_i + this

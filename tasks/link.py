@@ -8,8 +8,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from mcret.robots.spatial import cross, skew
 from mcret.robots.state import RobotState
-from mcret.spatial import cross, skew
 from mcret.tasks.base import Task
 
 

@@ -7,10 +7,10 @@ from pathlib import Path
 import pytest
 from scenario_factory import reach_table_scenario, scenario_dict, write
 
-from mcret.fsm.advice import warnings
-from mcret.fsm.cli import main
-from mcret.fsm.loader import load_scenario
+from mcret.app.cli import main
 from mcret.robots.model import RobotModel
+from mcret.scenario.advice import warnings
+from mcret.scenario.loader import load_scenario
 
 
 def _warnings(path: Path) -> list[str]:

@@ -8,10 +8,10 @@ from pathlib import Path
 import numpy as np
 from scenario_factory import scenario_dict, write
 
-from mcret.fsm.controller import build_controller
-from mcret.fsm.loader import load_scenario
+from mcret.app.controller import build_controller
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
+from mcret.scenario.loader import load_scenario
 from mcret.tasks.collision import CollisionAvoidance, box
 
 

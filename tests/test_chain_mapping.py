@@ -9,13 +9,13 @@ import itertools
 import numpy as np
 import pytest
 
-from mcret.fsm.chains import body_scale, keep_out_box, limb_chains
 from mcret.motion.blend import BlendedReferences
 from mcret.motion.conventions import find_role, limb_of
 from mcret.motion.mapping import HumanReferences, SegmentPoint, hip_heading
 from mcret.motion.model import Motion
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
+from mcret.scenario.chains import body_scale, keep_out_box, limb_chains
 
 # Segment names of the same joints in two conventions (MVN: after the body part, CMU cgspeed: its own,
 # with ``RightShoulder`` the clavicle).

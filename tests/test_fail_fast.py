@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 from scenario_factory import scenario_dict, write
 
-from mcret.fsm.cli import main
-from mcret.fsm.runner import POST_VERDICT_TIME, POST_VERDICT_WALL
+from mcret.app.cli import main
+from mcret.app.runner import POST_VERDICT_TIME, POST_VERDICT_WALL
 
 WEAK_LEGS = ["L_KNEE", "R_KNEE", "L_HIP_P", "R_HIP_P", "L_ANKLE_P", "R_ANKLE_P"]
 

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 from scenario_factory import scenario_dict, write
 
+from mcret.app.cli import main
 from mcret.backends.kinematic import GeometricContacts
-from mcret.fsm.cli import main
+from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
-from mcret.scene import Scene
 
 
 def _run(tmp_path: Path, data: dict) -> dict:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import yaml
 
-from mcret.fsm.cli import main
+from mcret.app.cli import main
 from mcret.motion.files import read_motion
 from mcret.motion.mvn_stream import StreamOptions, stream_motion
 

@@ -12,6 +12,7 @@ import pytest
 import yaml
 from mcudp_fake import FakeMcUdpServer
 
+from mcret.app.cli import main
 from mcret.backends.base import Command
 from mcret.backends.mcudp import McUdpBackend, hardware_joints
 from mcret.backends.mcudp_protocol import (
@@ -22,10 +23,9 @@ from mcret.backends.mcudp_protocol import (
     encode_control,
     encode_sensors,
 )
+from mcret.environment.scene import Scene
 from mcret.errors import InputError, RunFailed
-from mcret.fsm.cli import main
 from mcret.robots import RobotModel
-from mcret.scene import Scene
 
 REPO = Path(__file__).parents[1]
 

@@ -6,7 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mcret.fsm.metrics import compute_metrics, metrics_table, support_margins
+from mcret.app.metrics import compute_metrics, metrics_table, support_margins
 from mcret.robots import RobotModel, RobotState
 from mcret.tasks.support import contact_support_polygon, weight_bearing
 

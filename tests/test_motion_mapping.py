@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 import yaml
 
-from mcret.fsm.cli import main
-from mcret.fsm.loader import load_scenario, motion_references, robot_base_and_sole
+from mcret.app.cli import main
+from mcret.environment.scene import Scene
 from mcret.motion import demo
 from mcret.motion.events import extract_events
 from mcret.motion.files import read_motion
 from mcret.motion.mapping import SmoothingSpec, auto_scale, point_trajectory, resolve_point, smooth
 from mcret.robots import load_robot
 from mcret.robots.model import RobotModel
-from mcret.scene import Scene
+from mcret.scenario.loader import load_scenario, motion_references, robot_base_and_sole
 
 REPO = Path(__file__).parents[1]
 HANDS = {"right_hand": ("RightHand", "pRightHandPalm"), "left_hand": ("LeftHand", "pLeftHandPalm")}

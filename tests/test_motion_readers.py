@@ -9,8 +9,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from mcret.app.cli import main
 from mcret.errors import InputError
-from mcret.fsm.cli import main
 from mcret.motion.bvh import read_bvh
 from mcret.motion.mvnx import read_mvnx
 
@@ -167,7 +167,7 @@ def test_motion_cli_info_and_export(tmp_path: Path, capsys: pytest.CaptureFixtur
     import csv
     import json
 
-    from mcret.fsm.cli import main
+    from mcret.app.cli import main
 
     path = tmp_path / "arm.bvh"
     path.write_text(BVH)

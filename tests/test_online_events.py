@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from mcret.fsm.cli import main
-from mcret.fsm.loader import robot_base_and_sole
+from mcret.app.cli import main
+from mcret.environment.scene import Scene
 from mcret.motion import demo
 from mcret.motion.files import read_motion
 from mcret.motion.mapping import point_trajectory, resolve_point
 from mcret.motion.online_events import OnlineDetector
 from mcret.robots import load_robot
-from mcret.scene import Scene
+from mcret.scenario.loader import robot_base_and_sole
 
 REPO = Path(__file__).parents[1]
 HANDS = {"right_hand": ("RightHand", "pRightHandPalm"), "left_hand": ("LeftHand", "pLeftHandPalm")}

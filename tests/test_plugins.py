@@ -30,7 +30,7 @@ def test_out_of_tree_backend_is_discovered(installed: dict[str, str]) -> None:
 
 def test_out_of_tree_backend_runs_a_scenario(installed: dict[str, str], tmp_path: Path) -> None:
     path = reach_table_scenario(tmp_path)
-    run = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "run", str(path), "--backend", "servo",
+    run = subprocess.run([sys.executable, "-m", "mcret.app.cli", "run", str(path), "--backend", "servo",
                           "--out", str(tmp_path / "run"), "--quiet"], env=installed, capture_output=True, text=True,
                          timeout=300)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -40,7 +40,7 @@ def test_out_of_tree_backend_runs_a_scenario(installed: dict[str, str], tmp_path
 
 def test_unknown_backend_lists_the_installed_ones(installed: dict[str, str], tmp_path: Path) -> None:
     path = write(tmp_path, scenario_dict([], end=1.0))
-    run = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "run", str(path), "--backend", "srevo",
+    run = subprocess.run([sys.executable, "-m", "mcret.app.cli", "run", str(path), "--backend", "srevo",
                           "--out", str(tmp_path / "run"), "--quiet"], env=installed, capture_output=True, text=True,
                          timeout=300)
     assert run.returncode == 2

@@ -12,11 +12,11 @@ import pytest
 import yaml
 from scenario_factory import reach_table_scenario, scenario_dict, write
 
+from mcret.app.cli import main
 from mcret.backends.registry import available_backends, make_backend
+from mcret.environment.scene import Scene
 from mcret.errors import UnknownNameError
-from mcret.fsm.cli import main
 from mcret.robots import RobotModel
-from mcret.scene import Scene
 
 TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 

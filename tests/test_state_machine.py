@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from scenario_factory import scenario_dict, write
 
-from mcret.fsm.controller import build_controller
-from mcret.fsm.loader import load_scenario
+from mcret.app.controller import build_controller
 from mcret.robots import load_robot
+from mcret.scenario.loader import load_scenario
 from mcret.states.context import Context
 from mcret.states.stabilize import Stabilize
 from mcret.tasks.contact import Contact

@@ -27,7 +27,7 @@ def _scenario(tmp_path: Path, base: str) -> Path:
 
 
 def test_the_plugin_state_runs_in_a_scenario(installed: dict[str, str], tmp_path: Path) -> None:
-    run = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "run", str(_scenario(tmp_path, "Wave")),
+    run = subprocess.run([sys.executable, "-m", "mcret.app.cli", "run", str(_scenario(tmp_path, "Wave")),
                           "--out", str(tmp_path / "run"), "--quiet"], env=installed, capture_output=True, text=True,
                          timeout=300)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
@@ -36,7 +36,7 @@ def test_the_plugin_state_runs_in_a_scenario(installed: dict[str, str], tmp_path
 
 
 def test_an_unknown_base_lists_the_installed_state_types(installed: dict[str, str], tmp_path: Path) -> None:
-    run = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "validate", str(_scenario(tmp_path, "Wav"))],
+    run = subprocess.run([sys.executable, "-m", "mcret.app.cli", "validate", str(_scenario(tmp_path, "Wav"))],
                          env=installed, capture_output=True, text=True, timeout=120)
     assert run.returncode == 2
     assert "unknown state type 'Wav'; installed state types: Init, Track, Stabilize, Release, Done, Failed, " \

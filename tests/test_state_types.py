@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from scenario_factory import scenario_dict, write
 
-from mcret.fsm.controller import build_controller
-from mcret.fsm.loader import load_scenario
+from mcret.app.controller import build_controller
+from mcret.fsm.machine import compile_scenario
 from mcret.robots import load_robot
+from mcret.scenario.loader import load_scenario
 from mcret.states.context import Context
 from mcret.states.hold import Hold, HoldParams
 from mcret.states.posture import Posture, PostureParams
@@ -107,7 +108,7 @@ def test_a_hold_between_init_and_track_runs_in_the_machine(tmp_path) -> None:
     states = {"Rest": {"base": "Hold", "duration": 0.5}}
     rows = [["Init", "initialized", "Rest"], ["Rest", "done", "Track", "start_clock"]]
     loaded = load_scenario(write(tmp_path, scenario_dict([], end=1.0, states=states, transitions=rows)))
-    assert loaded.machine.types["Rest"] == "Hold"
+    assert compile_scenario(loaded, load_robot("jvrc1").joint_names).types["Rest"] == "Hold"
     ctrl = build_controller(loaded, load_robot("jvrc1"))
     ctx, machine = ctrl.ctx, ctrl.machine
     rest_ticks = 0

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from mcret.fsm.cli import main
+from mcret.app.cli import main
 
 HERE = Path(__file__).parent
 BROKEN = sorted((HERE / "data" / "broken").glob("*.yaml"))
@@ -46,7 +46,7 @@ def test_shipped_scenarios_validate(path: Path, capsys: pytest.CaptureFixture[st
 def test_console_script_exit_code_and_no_traceback() -> None:
     """A real process: the installed entry point, a broken file, exit 2, one clean message."""
     path = BROKEN[0]
-    proc = subprocess.run([sys.executable, "-m", "mcret.fsm.cli", "validate", str(path)], capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "mcret.app.cli", "validate", str(path)], capture_output=True,
                           text=True, timeout=120)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr and str(path) in proc.stderr
@@ -74,8 +74,8 @@ def test_generated_docs_are_up_to_date() -> None:
     """docs/scenario-reference.md and docs/scenario.schema.json are what the schema generates now."""
     import json
 
-    from mcret.fsm.reference import markdown
-    from mcret.fsm.scenario import Scenario
+    from mcret.app.reference import markdown
+    from mcret.scenario.schema import Scenario
 
     docs = HERE.parent / "docs"
     assert (docs / "scenario-reference.md").read_text() == markdown() + "\n"

@@ -8,13 +8,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from mcret.fsm.scenario import WholeBody
-from mcret.fsm.whole_body import BlendedSegments, robot_segments
 from mcret.motion.mapping import SmoothingSpec, hip_heading
 from mcret.motion.model import Motion
 from mcret.motion.segments import SegmentReferences, segment_error_deg
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
+from mcret.scenario.schema import WholeBody
+from mcret.states.segments import BlendedSegments, robot_segments
 from mcret.tasks import DirectionTask, OrientationTask
 
 # the same joints named the MVN way (segments after the body part) and the CMU cgspeed way (RightShoulder is

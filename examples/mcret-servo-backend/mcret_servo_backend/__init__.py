@@ -13,8 +13,8 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.backends.base import BackendState, Command
+from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
-from mcret.scene import Scene
 
 
 class ServoBackend:

@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from mcret.fsm.chains import polyline_length, robot_chain
-from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
 from mcret.motion.conventions import ARM
 from mcret.motion.references import References
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
+from mcret.scenario.chains import polyline_length, robot_chain
+from mcret.scenario.loader import LoadedScenario, build_scene, motion_references
 
 LEAN = 0.15  # [m] how much farther than its arm a standing robot reaches by bending (waist, ankles)
 MIN_DWELL = 0.3  # [s] a contact shorter than this (plus the force hand-off) is over before it is positioned

@@ -60,8 +60,8 @@ def _bench(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from mcret.fsm.loader import load_scenario
-    from mcret.fsm.runner import RunOptions, run_scenario
+    from mcret.app.runner import RunOptions, run_scenario
+    from mcret.scenario.loader import load_scenario
 
     loaded = load_scenario(args.scenario)
     options = RunOptions(backend=args.backend, gui=args.gui, out=Path(args.out) if args.out else None,
@@ -75,7 +75,7 @@ def _run(args: argparse.Namespace) -> int:
     if tick:
         print(f"  control time {s['control_time_s']:.2f} s in {s['wall_time_s']:.2f} s wall: real-time factor "
               f"{s['real_time_factor']:.2f}x; tick median {tick['median_ms']:.2f} ms, p99 {tick['p99_ms']:.2f} ms")
-    from mcret.fsm.metrics import metrics_table
+    from mcret.app.metrics import metrics_table
 
     table = metrics_table(s.get("metrics", {}))
     if table:
@@ -90,20 +90,23 @@ def _run(args: argparse.Namespace) -> int:
           f"{solves.get('solver', 0)} by the solver")
     print(f"  run folder: {result.folder}")
     if args.report:
-        from mcret.fsm.report import make_report
+        from mcret.app.report import make_report
 
         print(f"  report: {make_report(result.folder)['html']}")
     return result.exit_code
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from mcret.fsm.advice import warnings
-    from mcret.fsm.loader import load_scenario
+    from mcret.fsm.machine import compile_scenario
     from mcret.robots.model import RobotModel
+    from mcret.scenario.advice import warnings
+    from mcret.scenario.loader import load_scenario
 
     for path in args.scenarios:
         loaded = load_scenario(path)
-        found = warnings(loaded, RobotModel(loaded.robot_module, source_dir=loaded.path.parent))
+        robot = RobotModel(loaded.robot_module, source_dir=loaded.path.parent)
+        compile_scenario(loaded, robot.joint_names)  # its states: and transitions: blocks
+        found = warnings(loaded, robot)
         for line in found:
             print(line)
         print(f"{path}: ok" + (f" ({len(found)} warning{'s' if len(found) != 1 else ''})" if found else ""))
@@ -112,22 +115,24 @@ def _validate(args: argparse.Namespace) -> int:
 
 def _schema(args: argparse.Namespace) -> int:
     if args.markdown:
-        from mcret.fsm.reference import markdown
+        from mcret.app.reference import markdown
 
         print(markdown())
         return EXIT_OK
-    from mcret.fsm.scenario import Scenario
+    from mcret.scenario.schema import Scenario
 
     print(json.dumps(Scenario.model_json_schema(), indent=2))
     return EXIT_OK
 
 
 def _graph(args: argparse.Namespace) -> int:
-    from mcret.fsm.loader import load_scenario
-    from mcret.fsm.machine import mermaid
+    from mcret.fsm.machine import compile_scenario, mermaid
+    from mcret.robots.model import RobotModel
+    from mcret.scenario.loader import load_scenario
 
     loaded = load_scenario(args.scenario)
-    print(mermaid(loaded.machine))
+    robot = RobotModel(loaded.robot_module, source_dir=loaded.path.parent)
+    print(mermaid(compile_scenario(loaded, robot.joint_names)))
     events = loaded.events
     if events:
         print("%% contact events: " + ", ".join(f"{e.type} {e.link}@{e.surface} t={e.t}" for e in events))
@@ -164,11 +169,11 @@ def _events(args: argparse.Namespace) -> int:
     import numpy as np
 
     from mcret.errors import InputError
-    from mcret.fsm.loader import extracted_events, human_points, load_scenario, scene_of
-    from mcret.fsm.scenario import FileMotion
     from mcret.motion.events import DetectionParams, plot_timeline, surface_distance
     from mcret.motion.files import read_motion
     from mcret.motion.mapping import point_trajectory
+    from mcret.scenario.loader import extracted_events, human_points, load_scenario, scene_of
+    from mcret.scenario.schema import FileMotion
 
     loaded = load_scenario(args.scenario)
     spec = loaded.scenario.motion
@@ -205,7 +210,7 @@ def _events(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from mcret.fsm.report import make_report
+    from mcret.app.report import make_report
 
     out = make_report(args.run_dir, args.video)
     for path in [*out["figures"], out["html"], out["video"]]:
@@ -247,12 +252,12 @@ def _stream(args: argparse.Namespace) -> int:
 
 def _online_comparison(loaded: object, motion: object, offline: list, delay: float) -> int:
     """Run the online detector sample by sample over the recording; compare with the offline events."""
-    from mcret.fsm.loader import LoadedScenario, human_points, scene_of
-    from mcret.fsm.scenario import FileMotion
     from mcret.motion.events import ContactEvent, DetectionParams
     from mcret.motion.mapping import point_trajectory
     from mcret.motion.model import Motion
     from mcret.motion.online_events import OnlineDetector, compare
+    from mcret.scenario.loader import LoadedScenario, human_points, scene_of
+    from mcret.scenario.schema import FileMotion
 
     assert isinstance(loaded, LoadedScenario) and isinstance(motion, Motion)
     spec = loaded.scenario.motion
@@ -276,9 +281,9 @@ def _online_comparison(loaded: object, motion: object, offline: list, delay: flo
 def _demo_motions(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    from mcret.fsm.loader import robot_base_and_sole
     from mcret.motion import demo
     from mcret.robots import load_robot
+    from mcret.scenario.loader import robot_base_and_sole
 
     base, sole = robot_base_and_sole(load_robot(args.robot))
     where = demo.placement(base, sole)

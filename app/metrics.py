@@ -20,18 +20,10 @@ from collections.abc import Callable
 
 import numpy as np
 
+from mcret.benchmarks.timing import timing_stats
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
 from mcret.tasks.support import contact_support_polygon, signed_margin
-
-
-def timing_stats(values: np.ndarray | list[float]) -> dict[str, float]:
-    """Median, p99 and max [ms] of durations [s] (empty for no values)."""
-    a = np.asarray(values, dtype=float)
-    if a.size == 0:
-        return {}
-    return {"median_ms": float(np.median(a) * 1e3), "p99_ms": float(np.percentile(a, 99) * 1e3),
-            "max_ms": float(a.max() * 1e3)}
 
 
 def support_margins(robot: RobotModel, surfaces: list[str], q: np.ndarray, in_contact: np.ndarray,

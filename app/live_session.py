@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
-from mcret.fsm.loader import LoadedScenario, scene_of
 from mcret.fsm.machine import RetargetingMachine
-from mcret.fsm.scenario import StreamMotion
 from mcret.motion.events import DetectionParams
 from mcret.motion.live import LiveReferences
 from mcret.motion.online_events import OnlineDetector
+from mcret.scenario.loader import LoadedScenario, scene_of
+from mcret.scenario.schema import StreamMotion
 from mcret.states.context import ContactEvent, Context
 
 

@@ -7,13 +7,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from mcret.fsm.loader import LoadedScenario, build_scene, motion_references
-from mcret.fsm.machine import RetargetingMachine
-from mcret.fsm.scenario import FileMotion, Scenario, StreamMotion
-from mcret.fsm.whole_body import robot_segments, segment_references
+from mcret.fsm.machine import RetargetingMachine, compile_scenario
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import RobotState
+from mcret.scenario.loader import LoadedScenario, build_scene, motion_references
+from mcret.scenario.schema import FileMotion, Scenario, StreamMotion
 from mcret.states.base import State
 from mcret.states.context import (
     ContactEvent,
@@ -21,6 +20,7 @@ from mcret.states.context import (
     LinkRuntime,
     References,
 )
+from mcret.states.segments import robot_segments, segment_references
 from mcret.tasks.collision import CollisionAvoidance, box
 from mcret.tasks.stack import TaskStack
 
@@ -102,4 +102,5 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
                                       {name: link.frame_id for name, link in links.items()})
     q0 = initial_configuration(robot, s)
     state.update(q0, np.zeros(robot.nv))
-    return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides, loaded.machine))
+    spec = compile_scenario(loaded, robot.joint_names)
+    return Controller(loaded, robot, ctx, RetargetingMachine(ctx, overrides, spec))

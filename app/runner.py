@@ -22,19 +22,20 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from mcret.app.controller import Controller, build_controller, initial_configuration
+from mcret.app.live_session import LiveSession
+from mcret.app.metrics import compute_metrics, init_metrics, support_margins
+from mcret.app.runlog import RunLog, write_json
 from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
+from mcret.benchmarks.timing import timing_stats
 from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
-from mcret.fsm.controller import Controller, build_controller, initial_configuration
-from mcret.fsm.live_session import LiveSession
-from mcret.fsm.loader import LoadedScenario
-from mcret.fsm.metrics import compute_metrics, init_metrics, support_margins, timing_stats
-from mcret.fsm.runlog import RunLog, write_json
-from mcret.fsm.whole_body import BlendedSegments
 from mcret.motion.segments import segment_error_deg
 from mcret.robots.model import RobotModel
 from mcret.robots.state import integrate
+from mcret.scenario.loader import LoadedScenario
 from mcret.states.base import LOWER
+from mcret.states.segments import BlendedSegments
 from mcret.tasks.solver import QPError
 from mcret.tasks.support import signed_margin
 
@@ -188,7 +189,7 @@ class Runner:
         }
 
     def _metrics(self, wall: float) -> dict[str, Any]:
-        """Tracking, slip, CoM-margin, collision and timing metrics of the log (see :mod:`mcret.fsm.metrics`)."""
+        """Tracking, slip, CoM-margin, collision and timing metrics of the log (see :mod:`mcret.app.metrics`)."""
         if len(self.log) == 0:
             return {}
         log = self.log.arrays()

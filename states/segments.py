@@ -8,27 +8,22 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from mcret.fsm.scenario import Gain, WholeBody
 from mcret.motion.mapping import HumanReferences
 from mcret.motion.references import SegmentSource
-from mcret.motion.segments import DIRECTIONS, FRAMES, SEGMENTS, SegmentKind, SegmentReferences, kind_of
+from mcret.motion.segments import (
+    DIRECTIONS,
+    FRAMES,
+    ROBOT_FRAMES,
+    SEGMENTS,
+    SegmentKind,
+    SegmentReferences,
+    kind_of,
+)
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
+from mcret.scenario.schema import Gain, WholeBody
 from mcret.tasks.base import Task
 from mcret.tasks.link import DirectionTask, OrientationTask
-
-ROBOT_FRAMES = {"torso": "chest", "head": "head"}  # frame segment → the robot skeleton role of its link
-
-
-def roles_needed(spec: WholeBody) -> list[str]:
-    """The robot skeleton roles the segments with a gain need."""
-    roles: list[str] = []
-    for name in SEGMENTS:
-        if spec.gain_of(name) is not None:
-            for role in (ROBOT_FRAMES[name],) if name in FRAMES else DIRECTIONS[name]:
-                if role not in roles:
-                    roles.append(role)
-    return roles
 
 
 @dataclass

@@ -101,7 +101,7 @@ def figures(run_dir: str | Path) -> list[Path]:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(9, 3.2), dpi=100)
-    from mcret.fsm.metrics import support_margins
+    from mcret.app.metrics import support_margins
     from mcret.robots import load_robot
 
     links = scenario_links(folder)
@@ -216,9 +216,9 @@ def video(run_dir: str | Path, out: str | Path, fps: float = 30.0, size: tuple[i
     from PIL import Image
 
     from mcret.backends.pybullet import PybulletBackend
-    from mcret.fsm.loader import build_scene
-    from mcret.fsm.scenario import Scenario
     from mcret.robots import RobotModel, load_robot
+    from mcret.scenario.loader import build_scene
+    from mcret.scenario.schema import Scenario
 
     folder = Path(run_dir)
     target = Path(out)

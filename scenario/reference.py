@@ -11,7 +11,7 @@ from typing import Any
 from pydantic import BaseModel
 from pydantic_core import PydanticUndefined
 
-from mcret.fsm.scenario import Scenario
+from mcret.scenario.schema import Scenario
 
 
 def _type_name(annotation: Any) -> str:
@@ -76,31 +76,11 @@ def markdown() -> str:
     lines = ["# Scenario field reference", "",
              "Generated from the schema by `mcret schema --markdown`; do not edit by hand. Every block",
              "rejects unknown keys. See `scenarios.md` for the authoring guide.", ""]
-    lines += _model_tables(seen)
-    lines += _state_types()
+    lines += model_tables(seen)
     return "\n".join(lines)
 
 
-def _state_types() -> list[str]:
-    """A section per built-in state type: what it does, its outputs and its parameters."""
-    from mcret.states.registry import BUILTIN, state_type
-
-    lines = ["# State types", "",
-             "A `states:` entry is `{base: <type>, <parameters>}`; these are the built-in types (plugins add theirs",
-             "through the `mcret.states` entry points, see `states.md`).", ""]
-    for name in BUILTIN:
-        cls = state_type(name)
-        summary = (inspect.getdoc(cls) or "").split("\n\n")[0].replace("\n", " ")
-        outputs = ", ".join(f"`{o}`" for o in cls.outputs) or "none (terminal)"
-        lines += [f"## {name}", "", summary, "", f"Outputs: {outputs}.", ""]
-        if cls.Params is not None:
-            lines += _model_tables([cls.Params], heading="###")
-        else:
-            lines += ["No parameters.", ""]
-    return lines
-
-
-def _model_tables(models: list[type[BaseModel]], heading: str = "##") -> list[str]:
+def model_tables(models: list[type[BaseModel]], heading: str = "##") -> list[str]:
     """One field table per model."""
     lines: list[str] = []
     for model in models:

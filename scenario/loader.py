@@ -9,13 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from mcret import config
-from mcret.config import Document, Loc
+from mcret.documents import yaml_source as config
+from mcret.documents.yaml_source import Document, Loc
+from mcret.environment.scene import Scene
 from mcret.errors import InputError, closest_names
-from mcret.fsm.chains import body_scale, keep_out_box, limb_chains
-from mcret.fsm.machine import DEFAULT_SPEC, MachineSpec, compile_spec
-from mcret.fsm.scenario import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
-from mcret.fsm.whole_body import roles_needed
 from mcret.motion.conventions import find_role, limb_of
 from mcret.motion.events import DetectionParams, extract_events
 from mcret.motion.files import read_motion
@@ -31,10 +28,12 @@ from mcret.motion.mapping import (
     resolve_point,
 )
 from mcret.motion.model import Motion
+from mcret.motion.segments import SEGMENTS, roles_needed
 from mcret.robots import load_robot
 from mcret.robots.model import RobotModel
 from mcret.robots.module import RobotModule
-from mcret.scene import Scene
+from mcret.scenario.chains import body_scale, keep_out_box, limb_chains
+from mcret.scenario.schema import Body, Event, FileMotion, KeyframeMotion, PlaneBody, Scenario, StreamMotion
 
 
 @dataclass
@@ -47,7 +46,6 @@ class LoadedScenario:
     robot_module: RobotModule
     motion: Motion | None = None  # the recorded human motion of a ``type: file`` motion
     events: list[Event] = dataclasses.field(default_factory=list)  # the scenario's events, or those extracted (auto)
-    machine: MachineSpec = DEFAULT_SPEC  # the compiled state machine (Algorithm 1's unless states:/transitions:)
 
     @property
     def name(self) -> str:
@@ -55,7 +53,9 @@ class LoadedScenario:
         return self.scenario.name or self.path.stem
 
 
-class _Problems:
+class Problems:
+    """Problems of a document, each as ``file:line:col: path: message`` (with the closest valid names)."""
+
     def __init__(self, doc: Document) -> None:
         self.doc = doc
         self.messages: list[str] = []
@@ -190,7 +190,7 @@ def extracted_events(loaded: LoadedScenario, motion: Motion | None = None) -> li
     return [Event(link=e.link, surface=e.surface, t=round(e.t, 3), type=e.type) for e in found]
 
 
-def _check_stream(s: Scenario, spec: StreamMotion, problems: _Problems) -> None:
+def _check_stream(s: Scenario, spec: StreamMotion, problems: Problems) -> None:
     """A live motion names MVN segments and gives contact points as offsets (the stream has no points)."""
     from mcret.motion.mvn_stream import MVN_SEGMENTS, parse_url
 
@@ -216,7 +216,7 @@ def _check_stream(s: Scenario, spec: StreamMotion, problems: _Problems) -> None:
 
 
 def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, surfaces: dict[str, str],
-                       problems: _Problems) -> float:
+                       problems: Problems) -> float:
     """Segments, points and recording surfaces named by a file motion exist; returns the motion's end."""
     add = problems.add
     if motion is None:
@@ -242,7 +242,7 @@ def _check_motion_file(s: Scenario, spec: FileMotion, motion: Motion | None, sur
     return motion.duration
 
 
-def _check_recording(recording: dict[str, Body], surfaces: dict[str, str], problems: _Problems) -> None:
+def _check_recording(recording: dict[str, Body], surfaces: dict[str, str], problems: Problems) -> None:
     """Recording surfaces must be named like the robot environment's (events name those)."""
     for name in scene_of(recording).surfaces:
         if name not in surfaces:
@@ -253,7 +253,7 @@ def _check_recording(recording: dict[str, Body], surfaces: dict[str, str], probl
                          among=list(surfaces))
 
 
-def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _Problems,
+def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: Problems,
            recording_motion: Motion | None = None) -> None:
     add = problems.add
     # environment: surface names unique
@@ -274,7 +274,8 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
     if whole_body is not None:
         if not isinstance(s.motion, FileMotion):
             add(("whole_body",), "whole_body follows a recorded human skeleton: it needs `motion: {type: file}`")
-        missing = [r for r in roles_needed(whole_body) if r not in robot.skeleton]
+        missing = [r for r in roles_needed([n for n in SEGMENTS if whole_body.gain_of(n) is not None])
+                   if r not in robot.skeleton]
         if missing:
             add(("whole_body",), f"robot {robot.name}'s module names no skeleton frame for {', '.join(missing)} "
                 "(its `skeleton:` block)")
@@ -375,7 +376,7 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: _P
             add(("torque_limits", jname), f"torque limit must be > 0 N·m, got {value}")
 
 
-def check_events(s: Scenario, events: list[Event], surfaces: dict[str, str], end: float, problems: _Problems) -> None:
+def check_events(s: Scenario, events: list[Event], surfaces: dict[str, str], end: float, problems: Problems) -> None:
     """Events in time order, on known links and surfaces; enter only when free, leave only when in contact."""
     add = problems.add
     in_contact = {lname: link.contact for lname, link in s.links.items() if link.contact}
@@ -429,19 +430,13 @@ def load_scenario(path: str | Path) -> LoadedScenario:
         where = f"{pos.line}:{pos.column}" if pos else "1:1"
         raise InputError(f"{doc.path}:{where}: robot: {exc}") from None
     module = robot.module
-    problems = _Problems(doc)
+    problems = Problems(doc)
     motion = _read_motion(scenario, Path(path), doc)
     _check(scenario, module, robot.joint_names + list(robot.locked_joints), problems, motion)
-    spec, spec_problems = compile_spec({n: (e.base, dict(e.model_extra or {})) for n, e in scenario.states.items()},
-                                       scenario.transitions, robot.joint_names)
-    for problem in spec_problems:
-        problems.add(problem.loc, problem.message, key=problem.near is not None and problem.loc[-1] == problem.near,
-                     near=[problem.near] if problem.near else None,
-                     among=list(problem.among) if problem.among else None)
     if problems.messages:
         raise InputError("\n".join(problems.messages))
     loaded = LoadedScenario(Path(path), scenario, doc, module, motion,
-                            list(scenario.events) if isinstance(scenario.events, list) else [], spec)
+                            list(scenario.events) if isinstance(scenario.events, list) else [])
     if scenario.events == "auto":
         loaded.events = extracted_events(loaded)
         surfaces = set(build_scene(scenario).surfaces)

@@ -140,7 +140,7 @@ class KeyframeMotion(Strict):
     links: dict[str, list[Keyframe]]
     end: float | None = Field(None, gt=0, description="end of motion [s]; default: the last waypoint")
 
-    # waypoint order is checked at load (fsm.loader), where each waypoint's line is known
+    # waypoint order is checked at load (scenario.loader), where each waypoint's line is known
 
 
 class FilterSpec(Strict):

@@ -1,0 +1,1 @@
+"""The environment as plain geometry: floors, boxes and their contact surfaces."""
