@@ -373,7 +373,7 @@ class Runner:
                         self._record_conditions([Condition("infeasible QP", "infeasible QP",
                                                            f"infeasible QP: {exc}")])
                         self.verdict_to_exit = 0.0
-                        return "failed", ctx.failure_reason
+                        return "failed", machine.failure_reason
                     sol = self.last_solution
             self.last_solution = sol
             q_next, v_next = integrate(robot.model, ctx.state.q, ctx.state.v, sol.qdd, dt)
@@ -405,13 +405,13 @@ class Runner:
                 now = time.perf_counter()
                 if verdict_wall is None:
                     verdict_wall, verdict_time = now, ctx.control_time
-                    if ctx.failure_reason is not None:  # a state's own verdict (e.g. a Stabilize timeout)
-                        self._record_conditions([Condition(ctx.failure_reason, ctx.failure_reason,
-                                                           ctx.failure_reason)])
+                    if machine.failure_reason is not None:  # a state's own verdict (e.g. a Stabilize timeout)
+                        self._record_conditions([Condition(machine.failure_reason, machine.failure_reason,
+                                                           machine.failure_reason)])
                 if (now - verdict_wall >= POST_VERDICT_WALL or ctx.control_time - verdict_time >= POST_VERDICT_TIME
-                        or measured is None or ctx.failure_reason is None):
+                        or measured is None or machine.failure_reason is None):
                     self.verdict_to_exit = time.perf_counter() - verdict_wall
-                    return "failed", ctx.failure_reason
+                    return "failed", machine.failure_reason
             if limit is not None and ctx.clock.running and ctx.clock.t >= limit:
                 return "success", f"duration limit of {limit} s reached"
             if self.options.realtime:

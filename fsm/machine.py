@@ -19,7 +19,7 @@ from mcret.errors import InputError
 from mcret.motion.blend import BlendedReferences
 from mcret.scenario.loader import LoadedScenario, Problems
 from mcret.states.balance import add_contact, release_contact
-from mcret.states.base import Request, State
+from mcret.states.base import Failure, Request, State
 from mcret.states.context import Context
 from mcret.states.registry import available_state_types, state_type
 from mcret.states.segments import BlendedSegments
@@ -242,6 +242,7 @@ class RetargetingMachine:
                 raise ValueError(f"no state {name!r} to override; states: {', '.join(self.states)}")
             self.states[name] = state
         self.history: list[str] = []
+        self.failure_reason: str | None = None  # the first verdict: a state's Failure or an abort
         actions: dict[str, Callable[[], None]] = {
             "start_clock": self._start_clock, "add_contact": self._add_contact,
             "remove_contact": self._remove_contact, "skip_event": self._skip_event,
@@ -295,7 +296,9 @@ class RetargetingMachine:
             return None
         output = self.current.run(self.ctx)
         request = output if isinstance(output, Request) else None
-        if isinstance(output, str):
+        if isinstance(output, Failure):
+            self.abort(output.reason)
+        elif isinstance(output, str):
             self.fire(output)
         self.ctx.clock.advance(self.ctx.dt)
         self.ctx.control_time += self.ctx.dt
@@ -303,8 +306,8 @@ class RetargetingMachine:
 
     def abort(self, reason: str) -> None:
         """Go to Failed from any active state, recording why."""
-        if self.ctx.failure_reason is None:
-            self.ctx.failure_reason = reason
+        if self.failure_reason is None:
+            self.failure_reason = reason
         if not self.finished and "fail" in self.machine.get_triggers(self.state):
             self.fire("fail")
 

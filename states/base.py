@@ -31,6 +31,20 @@ class Request:
 LOWER = Request("lower")
 
 
+@dataclass(frozen=True)
+class Failure:
+    """The ``fail`` output with the state's verdict: why the run stops (the machine records it)."""
+
+    reason: str
+    output: str = "fail"
+
+    def __eq__(self, other: object) -> bool:  # compares equal to its output name, as the other outputs do
+        return other == self.output if isinstance(other, str) else super().__eq__(other)
+
+    def __hash__(self) -> int:
+        return hash(self.output)
+
+
 class State:
     """Base class of the machine's states (a *state type*; a scenario's ``states:`` block names instances).
 
@@ -64,9 +78,9 @@ class State:
     def start(self, ctx: Context) -> None:
         """Configure the stack when the state becomes active."""
 
-    def run(self, ctx: Context) -> str | Request | None:
-        """One control tick; return the output that triggers a transition, a :class:`Request` to the runner,
-        or None."""
+    def run(self, ctx: Context) -> str | Failure | Request | None:
+        """One control tick; return the output that triggers a transition (``fail`` as a :class:`Failure`
+        with its reason), a :class:`Request` to the runner, or None."""
         return None
 
     def teardown(self, ctx: Context) -> None:

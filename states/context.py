@@ -101,7 +101,6 @@ class Context:
     on_lifter: bool = True
     live: bool = False  # the motion streams in: time cannot wait, an event the robot cannot make is skipped
     hovering: dict[str, str] = field(default_factory=dict)  # live: link → surface of a skipped contact
-    failure_reason: str | None = None
     executed: list[dict[str, object]] = field(default_factory=list)
     released_at: dict[str, float] = field(default_factory=dict)
     releasing: dict[str, str] = field(default_factory=dict)

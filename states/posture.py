@@ -9,7 +9,7 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
-from mcret.states.base import State
+from mcret.states.base import Failure, State
 from mcret.states.context import Context
 from mcret.tasks.whole_body import PostureTask
 
@@ -67,7 +67,7 @@ class Posture(State):
         self.add_task(ctx, PostureTask(f"{self.name}/posture", ctx.robot.nv, full, stiffness=self.params.stiffness,
                                        weight=self.params.weight))
 
-    def run(self, ctx: Context) -> str | None:
+    def run(self, ctx: Context) -> str | Failure | None:
         """``reached`` when every joint is within the tolerance and slower than 0.05 rad/s."""
         assert isinstance(self.params, PostureParams)
         self.elapsed += ctx.dt
@@ -75,7 +75,6 @@ class Posture(State):
         if error <= math.radians(self.params.tolerance_deg) and np.abs(ctx.state.v[6:]).max() < 0.05:
             return "reached"
         if self.elapsed > self.params.timeout:
-            ctx.failure_reason = (f"{self.name}: posture not reached {self.params.timeout} s after it started "
-                                  f"(largest joint error {math.degrees(error):.1f}°)")
-            return "fail"
+            return Failure(f"{self.name}: posture not reached {self.params.timeout} s after it started "
+                           f"(largest joint error {math.degrees(error):.1f}°)")
         return None

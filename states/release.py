@@ -14,7 +14,7 @@ import numpy as np
 from pydantic import BaseModel
 
 from mcret.states.balance import finish_release, update_com_target
-from mcret.states.base import TrackingState
+from mcret.states.base import Failure, TrackingState
 from mcret.states.context import Context
 from mcret.tasks.support import signed_margin
 
@@ -56,7 +56,7 @@ class Release(TrackingState):
         """The release just made: the CoM margin [m] inside the remaining support and the pause [s]."""
         return {"com_margin_m": self.margin, "release_pause_s": round(self.waited, 6)}
 
-    def run(self, ctx: Context) -> str | None:
+    def run(self, ctx: Context) -> str | Failure | None:
         """Balance first (clock at t_j), then wait until the hand-off is over."""
         self.update_tracking(ctx)
         if self.handing_off:
@@ -74,10 +74,9 @@ class Release(TrackingState):
             return "balanced"
         self.waited += ctx.dt
         if self.waited > ctx.release.timeout:
-            ctx.failure_reason = (f"cannot release {self.link}: the CoM is not over the remaining support "
-                                  f"{ctx.release.timeout} s after t = {event.t} s (margin {self.margin * 1000:.0f} mm, "
-                                  f"needed {ctx.release.com_margin * 1000:.0f} mm; speed {speed:.3f} m/s)")
-            return "fail"
+            return Failure(f"cannot release {self.link}: the CoM is not over the remaining support "
+                           f"{ctx.release.timeout} s after t = {event.t} s (margin {self.margin * 1000:.0f} mm, "
+                           f"needed {ctx.release.com_margin * 1000:.0f} mm; speed {speed:.3f} m/s)")
         return None
 
     def teardown(self, ctx: Context) -> None:

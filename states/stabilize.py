@@ -7,7 +7,7 @@ import math
 import numpy as np
 from pydantic import BaseModel
 
-from mcret.states.base import TrackingState
+from mcret.states.base import Failure, TrackingState
 from mcret.states.context import Context
 from mcret.tasks.link import ContactNormalTask, PositionTask
 
@@ -88,7 +88,7 @@ class Stabilize(TrackingState):
         ok = distance <= ctx.stabilize.completion.distance and angle <= ctx.stabilize.completion.angle_deg and touching
         return ok, distance, angle
 
-    def run(self, ctx: Context) -> str | None:
+    def run(self, ctx: Context) -> str | Failure | None:
         """Stabilise; pause the clock at t_j; output ``positioned`` once positioned at t = t_j."""
         event = ctx.event
         assert event is not None
@@ -137,8 +137,7 @@ class Stabilize(TrackingState):
             if ctx.live:  # the person moves on: skip this contact rather than stop
                 self.skip_reason = message
                 return "cancelled"
-            ctx.failure_reason = message
-            return "fail"
+            return Failure(message)
         return None
 
     def report(self, ctx: Context) -> dict[str, object]:

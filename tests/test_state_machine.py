@@ -146,7 +146,7 @@ def test_release_waits_for_the_com_over_the_remaining_support(tmp_path):
             break
     assert machine.state == "Failed"
     assert machine.history == ["Init", "Track", "Stabilize", "Track", "Release", "Failed"]
-    assert "CoM is not over the remaining support" in (ctx.failure_reason or "")
+    assert "CoM is not over the remaining support" in (machine.failure_reason or "")
     # the tick that fired the leave event ran the clock on; from then on it stands at t_j
     assert 2.0 <= waiting[0][0] <= 2.0 + DT + 1e-9
     assert all(t == waiting[0][0] and paused for t, paused in waiting[1:])
@@ -180,7 +180,7 @@ def test_stabilize_timeout_fails_the_run(tmp_path):
         if ctrl.machine.finished:
             break
     assert ctrl.machine.state == "Failed"
-    assert "not positioned" in (ctrl.ctx.failure_reason or "")
+    assert "not positioned" in (ctrl.machine.failure_reason or "")
     assert ctrl.machine.history == ["Init", "Track", "Stabilize", "Failed"]
 
 

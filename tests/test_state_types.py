@@ -88,7 +88,7 @@ def test_posture_reaches_a_given_posture_or_fails_at_its_timeout(tmp_path) -> No
     stuck = Posture(PostureParams(posture={"R_ELBOW_P": float(beyond)}, timeout=0.5))
     out, t = _run_alone(ctx, stuck, 2.0)
     assert out == "fail" and t == pytest.approx(0.5, abs=2 * DT)
-    assert ctx.failure_reason is not None and "not reached" in ctx.failure_reason
+    assert "not reached" in out.reason
 
 
 def test_failed_holds_the_free_links_and_is_terminal(tmp_path) -> None:
@@ -187,12 +187,12 @@ def test_stabilize_alone_times_out_or_gives_up_a_live_contact(tmp_path) -> None:
     stabilize = Stabilize()
     stabilize.start(ctx)  # the reference stays at rest: the hand is never on the table
     out, _ = _run_to_output(ctx, stabilize, 5.0, clock=True)
-    assert out == "fail" and "not positioned 0.3 s after t = 0.5 s" in (ctx.failure_reason or "")
+    assert out == "fail" and "not positioned 0.3 s after t = 0.5 s" in out.reason
     assert ctx.clock.paused and ctx.clock.t == pytest.approx(0.5)
     stabilize.teardown(ctx)
     assert not ctx.clock.paused and ctx.stabilizing is None
     assert all(name.startswith("balance/") for name in ctx.stack.tasks)
-    ctx.live, ctx.failure_reason = True, None
+    ctx.live = True
     stabilize.start(ctx)
     ctx.event.ended = True  # the person has left the surface again
     out, _ = _run_to_output(ctx, stabilize, 1.0, clock=True)
