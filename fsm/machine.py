@@ -26,6 +26,7 @@ from mcret.states.segments import BlendedSegments
 
 STATES = ("Init", "Track", "Stabilize", "Release", "Done", "Failed")  # Algorithm 1's, each of its own type
 ACTIVE = ("Init", "Track", "Stabilize", "Release")
+INITIAL = STATES[0]  # where every machine starts
 ACTIONS = ("start_clock", "add_contact", "remove_contact", "skip_event")
 
 
@@ -198,7 +199,7 @@ def _graph_problems(types: dict[str, str], classes: dict[str, type[State] | None
                     transitions: tuple[Transition, ...], declared: set[str]) -> list[SpecProblem]:
     """States not reachable from Init, and non-terminal states with no transition out of them."""
     out: list[SpecProblem] = []
-    reach, todo = {"Init"}, ["Init"]
+    reach, todo = {INITIAL}, [INITIAL]
     while todo:
         here = todo.pop()
         for tr in transitions:
@@ -209,7 +210,7 @@ def _graph_problems(types: dict[str, str], classes: dict[str, type[State] | None
         cls = classes.get(name)
         loc: tuple[str | int, ...] = ("states", name) if name in declared else ("transitions",)
         if name not in reach and name not in ("Done", "Failed") and (name in declared or name in ACTIVE):
-            out.append(SpecProblem(loc, f"state {name} cannot be reached from Init"))
+            out.append(SpecProblem(loc, f"state {name} cannot be reached from {INITIAL}"))
         leaves = [tr for tr in transitions if tr.source == name and tr.dest not in (None, name) and tr.output != "fail"]
         if cls is not None and not cls.terminal and not leaves and name in reach:
             out.append(SpecProblem(loc, f"state {name} has no way out but failing: no transition on "
@@ -250,7 +251,7 @@ class RetargetingMachine:
         states = [{"name": n, "on_enter": [self._entering(n)], "on_exit": [self._leaving(n)]} for n in spec.names]
         transitions = [{"trigger": tr.output, "source": tr.source, "dest": tr.dest,
                         **({"before": [actions[tr.action]]} if tr.action else {})} for tr in spec.transitions]
-        self.machine = Machine(model=self, states=states, transitions=transitions, initial="Init",
+        self.machine = Machine(model=self, states=states, transitions=transitions, initial=INITIAL,
                                auto_transitions=False, queued=True, send_event=False)
         self._started = False
 
@@ -270,7 +271,7 @@ class RetargetingMachine:
         """Start the initial state (transitions does not call its on_enter)."""
         if not self._started:
             self._started = True
-            self._entering("Init")()
+            self._entering(INITIAL)()
 
     @property
     def current(self) -> State:
@@ -371,7 +372,7 @@ class RetargetingMachine:
 
 def mermaid(spec: MachineSpec = DEFAULT_SPEC) -> str:
     """A compiled machine as a Mermaid state diagram (a state of another type than its name shows it)."""
-    lines = ["stateDiagram-v2", "    [*] --> Init"]
+    lines = ["stateDiagram-v2", f"    [*] --> {INITIAL}"]
     for name, type_name in spec.types.items():
         if type_name != name:
             lines.append(f"    {name}: {name} ({type_name})")

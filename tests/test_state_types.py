@@ -234,3 +234,26 @@ def _standing_ctx(tmp_path, events: list[dict], **extra) -> Context:
     machine.current.teardown(ctx)
     ctx.clock.t, ctx.clock.running = 0.0, True
     return ctx
+
+
+def test_done_is_terminal_and_adds_nothing(tmp_path) -> None:
+    from mcret.states.terminal import Done
+
+    ctx = _standing_ctx(tmp_path, [])
+    done = Done()
+    assert done.terminal and not done.failure and done.outputs == ()
+    before = set(ctx.stack.tasks)
+    done.start(ctx)
+    assert done.run(ctx) is None and set(ctx.stack.tasks) == before
+    done.teardown(ctx)
+
+
+def test_the_docs_diagram_is_the_default_machine() -> None:
+    """docs/states.md shows the diagram `mcret graph` draws for a scenario without states:/transitions:."""
+    from pathlib import Path
+
+    from mcret.fsm.machine import mermaid
+
+    text = (Path(__file__).parents[1] / "docs" / "states.md").read_text()
+    block = text.split("```mermaid\n", 1)[1].split("```", 1)[0]
+    assert block.strip() == mermaid().strip()
