@@ -52,10 +52,10 @@ class RobotSegment:
         """The segment's task (named ``whole_body/<segment>``)."""
         g = self.gain
         name = f"whole_body/{self.name}"
+        gains = {"stiffness": g.stiffness, "damping": g.damping, "weight": g.weight, "max_error": g.max_error}
         if self.kind == "frame":
-            return OrientationTask(name, self.frames[0], stiffness=g.stiffness, damping=g.damping, weight=g.weight)
-        return DirectionTask(name, self.frames[0], self.frames[1], stiffness=g.stiffness, damping=g.damping,
-                             weight=g.weight)
+            return OrientationTask(name, self.frames[0], **gains)
+        return DirectionTask(name, self.frames[0], self.frames[1], **gains)
 
     def set_target(self, task: Task, value: np.ndarray, rate: np.ndarray) -> None:
         """Point the task at a segment reference (value, rate)."""

@@ -110,3 +110,14 @@ def test_robot_segments_at_the_zero_posture_are_upright_with_hanging_arms(robot:
         halfway = segment_error_deg(seg.kind, blended.sample(seg.name, 0.5)[0], refs.sample(seg.name, 0.5)[0])
         total = segment_error_deg(seg.kind, seg.value(state), refs.sample(seg.name, 0.5)[0])
         assert halfway == pytest.approx(total / 2, abs=0.5)  # s(1/2) = 1/2 of the way, on the geodesic
+
+
+def test_a_segment_task_carries_every_declared_gain(robot: RobotModel) -> None:
+    """Stiffness, damping, weight and max_error of a whole-body group reach its tasks."""
+    from mcret.scenario.schema import Gain
+
+    gain = Gain(stiffness=12.0, damping=3.0, weight=7.0, max_error=0.2)
+    spec = WholeBody(torso=gain, upper_arms=gain)
+    for seg in robot_segments(robot, spec, ["torso", "right_upper_arm"], {}):
+        task = seg.make_task()
+        assert (task.stiffness[0], task.damping[0], task.weight, task.max_error) == (12.0, 3.0, 7.0, 0.2), seg.name
