@@ -15,7 +15,7 @@ from typing import Any
 from pydantic import BaseModel, ValidationError
 from transitions import Machine
 
-from mcret.errors import InputError
+from mcret.errors import InputError, UnknownNameError
 from mcret.motion.blend import BlendedReferences
 from mcret.scenario.loader import LoadedScenario, Problems
 from mcret.states.balance import add_contact, release_contact
@@ -108,9 +108,14 @@ def compile_spec(states: dict[str, tuple[str, dict[str, Any]]], rows: list[list[
     for name, (base, values) in states.items():
         try:
             cls = state_type(base)
-        except InputError:
+        except UnknownNameError:
             problems.append(SpecProblem(("states", name, "base"), f"unknown state type {base!r}; installed "
                                         f"state types: {', '.join(installed)}", base, tuple(installed)))
+            cls = None
+        except InputError as exc:  # an installed plugin that does not load, or is not a State
+            problems.append(SpecProblem(("states", name, "base"), str(exc)))
+            cls = None
+        if cls is None:
             classes[name] = None
             types[name] = base
             continue
