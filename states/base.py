@@ -38,12 +38,6 @@ class Failure:
     reason: str
     output: str = "fail"
 
-    def __eq__(self, other: object) -> bool:  # compares equal to its output name, as the other outputs do
-        return other == self.output if isinstance(other, str) else super().__eq__(other)
-
-    def __hash__(self) -> int:
-        return hash(self.output)
-
 
 class State:
     """Base class of the machine's states (a *state type*; a scenario's ``states:`` block names instances).

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from mcret.motion.blend import fade
 from mcret.motion.mapping import HumanReferences
 from mcret.motion.references import SegmentSource
 from mcret.motion.segments import (
@@ -133,9 +134,8 @@ class BlendedSegments:
         v0 = self.start.get(name)
         if v0 is None or self.duration <= 0.0 or t >= self.duration:
             return value, rate
-        tau = max(t, 0.0) / self.duration
-        s = 10 * tau**3 - 15 * tau**4 + 6 * tau**5
-        ds = (30 * tau**2 - 60 * tau**3 + 30 * tau**4) / self.duration
+        w, dw, _ = fade(t / self.duration)
+        s, ds = 1.0 - w, -dw / self.duration  # the links' minimum-jerk profile s(t/T) and its time derivative
         if kind_of(name) == "frame":
             gap = pin.log3(value @ v0.T)  # the rotation from where the robot's segment was to the person's
             return pin.exp3(s * gap) @ v0, s * rate + ds * gap

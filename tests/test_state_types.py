@@ -13,6 +13,7 @@ from mcret.app.controller import build_controller
 from mcret.fsm.machine import compile_scenario
 from mcret.robots import load_robot
 from mcret.scenario.loader import load_scenario
+from mcret.states.base import Failure
 from mcret.states.context import Context
 from mcret.states.hold import Hold, HoldParams
 from mcret.states.posture import Posture, PostureParams
@@ -87,7 +88,7 @@ def test_posture_reaches_a_given_posture_or_fails_at_its_timeout(tmp_path) -> No
     beyond = ctx.robot.model.lowerPositionLimit[7 + elbow] - 0.3  # below the joint's limit: never reached
     stuck = Posture(PostureParams(posture={"R_ELBOW_P": float(beyond)}, timeout=0.5))
     out, t = _run_alone(ctx, stuck, 2.0)
-    assert out == "fail" and t == pytest.approx(0.5, abs=2 * DT)
+    assert isinstance(out, Failure) and out.output == "fail" and t == pytest.approx(0.5, abs=2 * DT)
     assert "not reached" in out.reason
 
 
@@ -187,7 +188,8 @@ def test_stabilize_alone_times_out_or_gives_up_a_live_contact(tmp_path) -> None:
     stabilize = Stabilize()
     stabilize.start(ctx)  # the reference stays at rest: the hand is never on the table
     out, _ = _run_to_output(ctx, stabilize, 5.0, clock=True)
-    assert out == "fail" and "not positioned 0.3 s after t = 0.5 s" in out.reason
+    assert isinstance(out, Failure) and out.output == "fail"
+    assert "not positioned 0.3 s after t = 0.5 s" in out.reason
     assert ctx.clock.paused and ctx.clock.t == pytest.approx(0.5)
     stabilize.teardown(ctx)
     assert not ctx.clock.paused and ctx.stabilizing is None
