@@ -10,7 +10,7 @@ import json
 import pathlib
 import sys
 
-from mcret.errors import EXIT_BAD_INPUT, EXIT_OK, McretError
+from mcret.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, McretError
 
 
 def _bench_robustness(args: argparse.Namespace) -> int:
@@ -26,6 +26,16 @@ def _bench_robustness(args: argparse.Namespace) -> int:
                             pathlib.Path(args.out) if args.out else None)
     print(json.dumps(report, indent=2) if args.json else robustness.format_report(report))
     return EXIT_OK
+
+
+def _robot(args: argparse.Namespace) -> int:
+    from dataclasses import asdict
+
+    from mcret.app.robot_check import check_robot, format_check
+
+    report = check_robot(args.module)
+    print(json.dumps(asdict(report), indent=2) if args.json else format_check(report))
+    return EXIT_OK if not report.problems else EXIT_RUN_FAILED
 
 
 def _bench(args: argparse.Namespace) -> int:
@@ -389,6 +399,14 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--out", default="scenarios/motions", help="output folder (default scenarios/motions)")
     demo.add_argument("--robot", default="jvrc1", help="robot the motions are planned for (default jvrc1)")
     demo.set_defaults(func=_demo_motions)
+
+    robot = sub.add_parser("robot", help="robot modules: check one")
+    robot_sub = robot.add_subparsers(dest="robot_command", required=True)
+    check = robot_sub.add_parser("check", help="load a robot module, print its masses, surfaces, joints and standing "
+                                 "CoM margin, and check that its reference posture stands in PyBullet for 2 s")
+    check.add_argument("module", help="a shipped robot name (jvrc1, g1) or a robot-module YAML file")
+    check.add_argument("--json", action="store_true", help="print the figures as JSON")
+    check.set_defaults(func=_robot)
 
     graph = sub.add_parser("graph", help="print a scenario's compiled state machine as a Mermaid diagram")
     graph.add_argument("scenario")

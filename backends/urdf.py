@@ -1,13 +1,25 @@
-"""Prepare a robot module's URDF for a simulator: absolute mesh paths, and a negligible inertial for
-links that have none (PyBullet would give each 1 kg: 77.4 kg instead of 62.4 kg for JVRC-1)."""
+"""Prepare a robot module's URDF for a simulator: absolute mesh paths, a negligible inertial for links that
+have none (PyBullet would give each 1 kg: 77.4 kg instead of 62.4 kg for JVRC-1), and collision shapes copied
+from the visual meshes of the module's ``collision_from_visual`` links."""
 
 from __future__ import annotations
 
+import copy
 import tempfile
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from mcret.errors import InputError
 from mcret.robots.model import RobotModel
+
+
+def mesh_path(robot: RobotModel, uri: str) -> Path:
+    """The file of a ``package://NAME/...`` mesh URI: the first of the robot's package folders holding it."""
+    rest = uri[len("package://"):]
+    for folder in robot.package_dirs:
+        if (folder / rest).is_file():
+            return folder / rest
+    raise InputError(f"{robot.urdf_path}: mesh {uri} not found under {', '.join(map(str, robot.package_dirs))}")
 
 
 def simulator_urdf(robot: RobotModel, out_dir: Path | None = None) -> Path:
@@ -15,12 +27,19 @@ def simulator_urdf(robot: RobotModel, out_dir: Path | None = None) -> Path:
     tree = ET.parse(robot.urdf_path)
     root = tree.getroot()
     mass = robot.module.pybullet.missing_inertial_mass
-    package_root = robot.urdf_path.parent.parent.parent  # .../site-packages for package:// URIs
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
         if name.startswith("package://"):
-            mesh.set("filename", str(package_root / name[len("package://"):]))
+            mesh.set("filename", str(mesh_path(robot, name)))
+    from_visual = set(robot.module.collision_from_visual)
     for link in root.findall("link"):
+        if link.get("name") in from_visual and link.find("collision") is None:
+            for visual in link.findall("visual"):
+                collision = copy.deepcopy(visual)
+                collision.tag = "collision"
+                for material in collision.findall("material"):
+                    collision.remove(material)
+                link.append(collision)
         if link.find("inertial") is None:
             inertial = ET.SubElement(link, "inertial")
             ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")

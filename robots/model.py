@@ -9,9 +9,56 @@ from pathlib import Path
 import coal
 import numpy as np
 import pinocchio as pin
+from scipy.spatial import ConvexHull
 
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.module import RobotModule, SurfaceSpec
+
+
+SURFACE_TOLERANCE = 0.005  # [m] how far a contact surface's centre may lie off its link's collision hull
+
+
+def _check_meshes(urdf: Path, package_dirs: list[Path]) -> None:
+    """Every mesh file the URDF names exists (a clear error instead of Pinocchio's)."""
+    root = ET.parse(urdf).getroot()
+    for link in root.findall("link"):
+        for mesh in link.iter("mesh"):
+            uri = mesh.get("filename", "")
+            if uri.startswith("package://"):
+                found = any((d / uri[len("package://"):]).is_file() for d in package_dirs)
+            else:
+                path = Path(uri[len("file://"):] if uri.startswith("file://") else uri)
+                found = (path if path.is_absolute() else urdf.parent / path).is_file()
+            if not found:
+                raise InputError(f"{urdf}: link {link.get('name')!r} names the mesh {uri}, which is not there "
+                                 f"(looked under {', '.join(str(d) for d in package_dirs)})")
+
+
+def _circle(radius: float, n: int = 16) -> np.ndarray:
+    a = np.linspace(0.0, 2 * np.pi, n, endpoint=False)
+    return np.column_stack([radius * np.cos(a), radius * np.sin(a)])
+
+
+def _shape_points(geom: pin.GeometryObject, body: str) -> np.ndarray:
+    """Points whose convex hull is the collision shape (meshes: their vertices; spheres, cylinders, capsules,
+    boxes: sampled on their surface with 16 points per circle, within 2 % of the radius) [m], shape frame."""
+    shape = geom.geometry
+    if hasattr(shape, "vertices"):
+        return np.asarray(shape.vertices(), dtype=float) * np.asarray(geom.meshScale, dtype=float)
+    if isinstance(shape, coal.Box):
+        half = np.asarray(shape.halfSide, dtype=float)
+        return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * half
+    if isinstance(shape, coal.Sphere):
+        rings = [(shape.radius * np.cos(t), shape.radius * np.sin(t)) for t in np.linspace(-np.pi / 2, np.pi / 2, 9)]
+        return np.vstack([np.column_stack([_circle(r), np.full(16, z)]) for r, z in rings])
+    if isinstance(shape, coal.Cylinder | coal.Capsule):
+        h = shape.halfLength
+        ends = [np.column_stack([_circle(shape.radius), np.full(16, z)]) for z in (-h, h)]
+        if isinstance(shape, coal.Capsule):
+            ends += [np.array([[0.0, 0.0, -h - shape.radius], [0.0, 0.0, h + shape.radius]])]
+        return np.vstack(ends)
+    raise InputError(f"collision geometry of {body} is a {type(shape).__name__}; meshes, boxes, spheres, "
+                     "cylinders and capsules are supported")
 
 
 @dataclass(frozen=True)
@@ -76,7 +123,9 @@ class RobotModel:
         self.module = module
         self.name = module.name
         self.urdf_path, package_dirs = module.urdf.resolve(source_dir)
-        full, full_collision, _ = pin.buildModelsFromUrdf(
+        self.package_dirs = package_dirs
+        _check_meshes(self.urdf_path, package_dirs)
+        full, full_collision, full_visual = pin.buildModelsFromUrdf(
             str(self.urdf_path),
             package_dirs=[str(d) for d in package_dirs],
             root_joint=pin.JointModelFreeFlyer(),
@@ -93,10 +142,10 @@ class RobotModel:
             q_lock[full.joints[jid].idx_q] = value
             lock_ids.append(jid)
         if lock_ids:
-            model, geoms = pin.buildReducedModel(full, [full_collision], lock_ids, q_lock)
-            collision_full = geoms[0]
+            model, geoms = pin.buildReducedModel(full, [full_collision, full_visual], lock_ids, q_lock)
+            collision_full, visual_full = geoms
         else:
-            model, collision_full = full, full_collision
+            model, collision_full, visual_full = full, full_collision, full_visual
         self.model: pin.Model = model
         self.nq, self.nv = model.nq, model.nv
         self.na = self.nv - 6
@@ -140,8 +189,10 @@ class RobotModel:
             if role not in ROLES or role == "pelvis":
                 raise UnknownNameError("skeleton role", role, [r for r in ROLES if r != "pelvis"])
             self.frame_id(frame)
+        self._add_visual_collisions(collision_full, visual_full, module.collision_from_visual)
         self.collision_model = self._build_hulls(collision_full, module.collision_bodies)
         self.collision_body_names = [g.name for g in self.collision_model.geometryObjects]
+        self._check_surfaces_on_links()
         for pair in module.self_collisions:
             for body in (pair.body1, pair.body2):
                 if body not in self.collision_body_names:
@@ -224,6 +275,33 @@ class RobotModel:
         corners = np.array([[hx, hy, 0.0], [-hx, hy, 0.0], [-hx, -hy, 0.0], [hx, -hy, 0.0]])
         self.surfaces[name] = Surface(name, spec.frame, int(fid), (spec.size[0], spec.size[1]), corners)
 
+    def _check_surfaces_on_links(self) -> None:
+        """Every surface on a collision body lies on that body's hull (within :data:`SURFACE_TOLERANCE`)."""
+        for name, surface in self.surfaces.items():
+            frame = self.model.frames[surface.frame_id]
+            clouds = [self.hull_points[b] for b in self.collision_body_names
+                      if self.model.frames[self.frame_id(b)].parentJoint == frame.parentJoint]
+            if not clouds:
+                continue
+            hull = ConvexHull(np.vstack(clouds))
+            distance = float((hull.equations[:, :3] @ frame.placement.translation + hull.equations[:, 3]).max())
+            if abs(distance) > SURFACE_TOLERANCE:
+                where = "outside" if distance > 0 else "inside"
+                raise InputError(f"robot module {self.name}: surfaces.{name}.center lies {abs(distance) * 1000:.1f} mm "
+                                 f"{where} the collision shapes of its link {surface.link} (expected on them, within "
+                                 f"{SURFACE_TOLERANCE * 1000:.0f} mm)")
+
+    def _add_visual_collisions(self, collision: pin.GeometryModel, visual: pin.GeometryModel,
+                               links: list[str]) -> None:
+        """Add the visual meshes of ``links`` (module field ``collision_from_visual``) to ``collision``."""
+        with_visual = sorted({self.model.frames[g.parentFrame].name for g in visual.geometryObjects})
+        for link in links:
+            if link not in with_visual:
+                raise UnknownNameError("link with a visual mesh (collision_from_visual)", link, with_visual)
+            for geom in visual.geometryObjects:
+                if self.model.frames[geom.parentFrame].name == link:
+                    collision.addGeometryObject(geom.copy())
+
     def _build_hulls(self, source: pin.GeometryModel, bodies: list[str]) -> pin.GeometryModel:
         """One convex hull per collision body: every mesh rigidly attached to the body's joint.
 
@@ -241,14 +319,8 @@ class RobotModel:
                 raise UnknownNameError("collision body (a link with a collision mesh)", body, links_with_mesh)
             fid = self.frame_id(body)
             joint = self.model.frames[fid].parentJoint
-            points = []
-            for geom in by_joint[joint]:
-                mesh = geom.geometry
-                if not hasattr(mesh, "vertices"):
-                    raise InputError(f"collision geometry of {body} is not a mesh; only meshes are supported")
-                scale = np.asarray(geom.meshScale, dtype=float)
-                vertices = np.asarray(mesh.vertices(), dtype=float) * scale
-                points.append((geom.placement.rotation @ vertices.T).T + geom.placement.translation)
+            points = [(geom.placement.rotation @ _shape_points(geom, body).T).T + geom.placement.translation
+                      for geom in by_joint[joint]]
             cloud = np.vstack(points)
             self.hull_points[body] = cloud
             bvh = coal.BVHModelOBBRSS()

@@ -274,7 +274,8 @@ def _check(s: Scenario, robot: RobotModule, joint_names: list[str], problems: Pr
     if whole_body is not None:
         if not isinstance(s.motion, FileMotion):
             add(("whole_body",), "whole_body follows a recorded human skeleton: it needs `motion: {type: file}`")
-        missing = [r for r in roles_needed([n for n in SEGMENTS if whole_body.gain_of(n) is not None])
+        missing = [r for r in roles_needed([n for n in SEGMENTS if whole_body.gain_of(n) is not None
+                                            and whole_body.explicit(n)])
                    if r not in robot.skeleton]
         if missing:
             add(("whole_body",), f"robot {robot.name}'s module names no skeleton frame for {', '.join(missing)} "

@@ -303,7 +303,8 @@ class WholeBody(Strict):
     follow the person's (``docs/whole_body.md``), each group with its gain; ``null`` leaves a group out.
 
     The robot module's skeleton names the robot links (``chest``, ``head``, the shoulder, elbow and wrist
-    frames). A hand that is being put on a surface or is in contact gives its arm's direction tasks up: the
+    frames). A group left at its default is skipped on a robot whose skeleton lacks its links (G1's head is
+    rigidly part of its torso); a group given explicitly needs them. A hand that is being put on a surface or is in contact gives its arm's direction tasks up: the
     contact and its placement keep their priority.
     """
 
@@ -311,6 +312,12 @@ class WholeBody(Strict):
     head: Gain | None = Gain(stiffness=40.0, weight=10.0)
     upper_arms: Gain | None = Gain(stiffness=40.0, weight=20.0)
     forearms: Gain | None = Gain(stiffness=40.0, weight=10.0)
+
+    def explicit(self, segment: str) -> bool:
+        """Whether the scenario set the gain of this segment's group itself (not left at its default)."""
+        group = segment if segment in ("torso", "head") else (
+            "upper_arms" if segment.endswith("upper_arm") else "forearms")
+        return group in self.model_fields_set
 
     def gain_of(self, segment: str) -> Gain | None:
         """The gain of one segment of :data:`mcret.motion.segments.SEGMENTS`."""

@@ -18,6 +18,7 @@ from mcret.motion.segments import (
     SEGMENTS,
     SegmentKind,
     SegmentReferences,
+    roles_needed,
     kind_of,
 )
 from mcret.robots.model import RobotModel
@@ -90,8 +91,8 @@ def robot_segments(robot: RobotModel, spec: WholeBody, names: list[str],
     out = []
     for name in names:
         gain = spec.gain_of(name)
-        if gain is None:
-            continue
+        if gain is None or any(r not in skeleton for r in roles_needed([name])):
+            continue  # a default group the robot has no links for (explicit ones are checked at load)
         if name in FRAMES:
             fid = robot.frame_id(skeleton[ROBOT_FRAMES[name]])
             out.append(RobotSegment(name, "frame", (fid,), upright.frame_pose(fid).rotation.copy(), gain))
