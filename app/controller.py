@@ -83,8 +83,8 @@ def build_controller(loaded: LoadedScenario, robot: RobotModel, references: Refe
         loi = robot.module.links_of_interest[spec.robot_link or name]
         surface = robot.surface(loi.surface)
         links[name] = LinkRuntime(name=name, surface=surface, frame_id=surface.frame_id,
-                                  bodies=[b for b in (loi.frame, *loi.contact_links)
-                                          if b in robot.collision_body_names],
+                                  bodies=[*robot.bodies_moving_with(loi.frame),
+                                          *(b for b in loi.contact_links if b in robot.collision_body_names)],
                                   track=_track_name(s, name) if spec.track else None, contact=spec.contact,
                                   touch_bodies=tuple(b for b in loi.contact_links if b in robot.collision_body_names))
     events = [ContactEvent(e.link, e.surface, e.t, e.type) for e in loaded.events]

@@ -281,8 +281,9 @@ class Runner:
             for name in self.ctx.links:
                 loi = self.robot.module.links_of_interest[self.loaded.scenario.links[name].robot_link or name]
                 frame = loi.frame
-                members = {frame, *loi.contact_links}
                 jid = full.frames[full.getFrameId(frame)].parentJoint
+                members = {frame, *loi.contact_links,  # and the links fixed to its own (G1: the wrist-yaw link)
+                           *(f.name for f in full.frames if f.parentJoint == jid and f.type == pin.FrameType.BODY)}
                 for child in range(1, full.njoints):
                     if full.names[child] in locked and jid in full.supports[child]:
                         members.add(full.frames[full.getFrameId(full.names[child])].name)

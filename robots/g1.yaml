@@ -55,14 +55,20 @@ collision_from_visual: [left_rubber_hand, right_rubber_hand]
 links_of_interest:
   right_foot: {frame: right_ankle_roll_link, surface: RightSole}
   left_foot: {frame: left_ankle_roll_link, surface: LeftSole}
-  # the wrist links behind a resting fist come within a few millimetres of its support
+  # The hand's own hull is the wrist-yaw link's (the rubber hand is fixed to it). The wrist links behind a
+  # resting fist come within a few millimetres of its support, and the forearm (the elbow link, reaching 0.1 m
+  # down the forearm) within about a centimetre of it.
   right_hand: {frame: right_rubber_hand, surface: RightHand,
-               contact_links: [right_wrist_yaw_link, right_wrist_pitch_link, right_wrist_roll_link]}
+               contact_links: [right_wrist_pitch_link, right_wrist_roll_link, right_elbow_link]}
   left_hand: {frame: left_rubber_hand, surface: LeftHand,
-              contact_links: [left_wrist_yaw_link, left_wrist_pitch_link, left_wrist_roll_link]}
+              contact_links: [left_wrist_pitch_link, left_wrist_roll_link, left_elbow_link]}
 
 # The robot joints that play the human skeleton's roles (see jvrc1.yaml). G1 has no neck: its head is part of
-# the torso link, so the skeleton names no head and whole-body tracking turns the torso only.
+# the torso link, so the skeleton names no head and whole-body tracking turns the torso only. The shoulder is
+# the pitch joint, the first of the arm. Its origin lies 4 cm inwards of the roll joint, so at the zero posture
+# the line from it to the elbow leans 15° inwards of the hanging upper arm: the upper-arm direction task carries
+# that offset. (With the roll joint as the shoulder the offset is gone, but on table.yaml the right hand then
+# stops 4 mm short of its placement, the arm's posture differing from the start; see docs/robots.md.)
 skeleton:
   chest: torso_link
   right_shoulder: right_shoulder_pitch_joint
@@ -86,12 +92,14 @@ collision_bodies: [pelvis_contour_link, torso_link, right_shoulder_yaw_link, lef
                    right_knee_link, left_knee_link, right_ankle_roll_link, left_ankle_roll_link]
 
 # Every collision body against every environment box: the defaults; the wrist links sit 5-10 mm above a
-# resting fist's support, so they get short distances.
+# resting fist's support and the forearms about 1 cm, so they get short distances.
 environment_collisions:
   default: {d_i: 0.05, d_s: 0.01, xi: 0.3}
   bodies:
     right_wrist_pitch_link: {d_i: 0.03, d_s: 0.002, xi: 0.3}
     left_wrist_pitch_link: {d_i: 0.03, d_s: 0.002, xi: 0.3}
+    right_elbow_link: {d_i: 0.04, d_s: 0.005, xi: 0.3}
+    left_elbow_link: {d_i: 0.04, d_s: 0.005, xi: 0.3}
 
 # Self-collision set: hands against the torso, pelvis, thighs and each other; elbows against the torso; knees.
 self_collisions:

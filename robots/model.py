@@ -224,6 +224,12 @@ class RobotModel:
         except KeyError:
             raise UnknownNameError("surface", name, list(self.surfaces)) from None
 
+    def bodies_moving_with(self, frame: str) -> list[str]:
+        """The collision bodies on the joint that carries ``frame`` (a link of interest's own hull: on G1 the
+        rubber hand's frame has no hull of its own, its mesh is part of the wrist-yaw link's)."""
+        joint = self.model.frames[self.frame_id(frame)].parentJoint
+        return [b for b in self.collision_body_names if self.model.frames[self.frame_id(b)].parentJoint == joint]
+
     def collision_body(self, name: str) -> int:
         """Index of a robot collision body (convex hull) in ``collision_model``."""
         if name not in self.collision_body_names:

@@ -75,10 +75,10 @@ class UrdfSource(Strict):
                 urdf = relative_to / urdf
             if not urdf.is_file():
                 raise InputError(f"URDF file {urdf} does not exist")
-            return urdf, list(urdf.resolve().parents)[:4]
+            return urdf, list(urdf.resolve().parents)
         if not urdf.is_file():
             raise InputError(f"{owner} has no file {self.path!r} (urdf.path)")
-        return urdf, list(urdf.resolve().parents)[:5]
+        return urdf, list(urdf.resolve().parents)
 
 
 class BasePose(Strict):

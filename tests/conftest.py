@@ -1,6 +1,9 @@
-"""Shared fixtures: the real JVRC-1 model and seeded random states."""
+"""Shared fixtures: the real robot models (JVRC-1, and the Unitree G1 where its extra is installed) and seeded
+random states. ``robot`` runs a test on every robot; ``jvrc1`` on JVRC-1 only (tests of its own module)."""
 
 from __future__ import annotations
+
+import importlib.metadata
 
 import numpy as np
 import pinocchio as pin
@@ -9,8 +12,27 @@ import pytest
 from mcret.robots import RobotModel, RobotState, load_robot
 
 
+def g1_missing() -> str | None:
+    """Why the G1 tests cannot run here (None when they can)."""
+    try:
+        importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        return 'the Unitree G1 model is not installed: pip install ".[g1]" (example-robot-data)'
+    return None
+
+
+ROBOTS = ["jvrc1", pytest.param("g1", marks=pytest.mark.skipif(g1_missing() is not None, reason=str(g1_missing())))]
+
+
+@pytest.fixture(scope="session", params=ROBOTS)
+def robot(request: pytest.FixtureRequest) -> RobotModel:
+    """Each shipped robot model in turn."""
+    return load_robot(request.param)
+
+
 @pytest.fixture(scope="session")
-def robot() -> RobotModel:
+def jvrc1() -> RobotModel:
+    """The JVRC-1 model (tests of its module's own figures)."""
     return load_robot("jvrc1")
 
 

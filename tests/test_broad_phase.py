@@ -38,7 +38,7 @@ def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotMode
         apart = bounds > 0  # (a sphere bound says nothing of a penetration depth; such pairs are evaluated)
         assert np.all(bounds[apart] <= ref[apart] + 1e-9)
         near = ref < fast.d_i + 0.05
-        assert np.allclose(d[near], ref[near], atol=1e-9)
+        assert np.allclose(d[near], ref[near], atol=1e-6)  # GJK/EPA converge to coal's 1e-6 m tolerance
         assert np.all(d[~near] > fast.d_i[~near])  # far pairs stay outside their influence distance: no rows
         skipped += fast.broad_phase_skipped
         fast.broad_phase_skipped = 0

@@ -52,8 +52,10 @@ def _person(names: dict[str, str], arm: float, leg: float, yaw: float, right_dir
     return Motion([names[k] for k in keys], np.arange(frames) / 30.0, positions, orientations, 30.0)
 
 
-def _targets(robot: RobotModel, motion: Motion, names: dict[str, str], arm: float) -> dict[str, np.ndarray]:
-    """Mapped hand targets at t = 0.5 s (hand point: 15 % of the arm beyond the wrist, along the forearm)."""
+def _targets(robot: RobotModel, motion: Motion, names: dict[str, str], arm: float,
+             keep_out: bool = False) -> dict[str, np.ndarray]:
+    """Mapped hand targets at t = 0.5 s (hand point: 15 % of the arm beyond the wrist, along the forearm); with
+    ``keep_out``, pushed out of the robot's body box as the scenario loader does."""
     k = {n: motion.index(names[n]) for n in ("relb", "rwr", "lelb", "lwr")}
     points = {}
     for side, hand in (("r", "right_hand"), ("l", "left_hand")):
@@ -68,7 +70,9 @@ def _targets(robot: RobotModel, motion: Motion, names: dict[str, str], arm: floa
     chains = limb_chains(motion, points, targets, robot, body_scale(motion, robot, None))
     yaw = hip_heading(motion, names["rhip"], names["lhip"])
     base = RobotState(robot).q[:3].copy()
-    refs = HumanReferences(motion, points, base, 1.0, names["pelvis"], chains=chains, heading_yaw=yaw)
+    box = keep_out_box(robot) if keep_out else None
+    refs = HumanReferences(motion, points, base, 1.0, names["pelvis"], chains=chains, heading_yaw=yaw,
+                           keep_out=(box, {"right_hand": "right", "left_hand": "left"}) if box is not None else None)
     return {n: refs.sample(n, 0.5)[0] for n in points}
 
 
@@ -93,14 +97,16 @@ def test_a_posture_maps_to_the_same_robot_targets_for_any_skeleton(robot: RobotM
 
 def test_a_hanging_arm_maps_to_a_hanging_arm_outside_the_robot_body(robot: RobotModel) -> None:
     """A short person's arms hanging straight down (hands beside their thighs) give hand targets outside the
-    box around the robot's pelvis, legs and torso, and below the shoulder by most of the arm's length."""
+    box around the robot's pelvis, legs and torso, and below the shoulder by most of the arm's length (on
+    JVRC-1 the chain alone puts them there; G1's narrow shoulders hang its hands over its thighs, and the
+    keep-out box of the scenario loader moves them beside them)."""
     down = np.array([0.0, 0.0, -1.0])
-    got = _targets(robot, _person(CMU, 0.5, 0.8, 0.3, down, down), CMU, 0.5)
+    got = _targets(robot, _person(CMU, 0.5, 0.8, 0.3, down, down), CMU, 0.5, keep_out=True)
     box = keep_out_box(robot)
     assert box is not None
     assert got["right_hand"][1] <= box.lower[1] + 1e-9 or got["right_hand"][0] >= box.upper[0] - 1e-9
     assert got["left_hand"][1] >= box.upper[1] - 1e-9 or got["left_hand"][0] >= box.upper[0] - 1e-9
-    shoulder = RobotState(robot).frame_pose(robot.frame_id("R_SHOULDER_P")).translation
+    shoulder = RobotState(robot).frame_pose(robot.frame_id(robot.module.skeleton["right_shoulder"])).translation
     assert shoulder[2] - got["right_hand"][2] > 0.5
 
 

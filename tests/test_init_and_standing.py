@@ -48,7 +48,13 @@ def test_kinematic_initialisation_from_zero_posture_reaches_half_sitting(robot: 
 
 
 def _feet_stack(robot: RobotModel) -> tuple[TaskStack, RobotState, CoMTask]:
+    """Both feet in contact at half-sitting, the arms raised forward (shoulders at -1.5 rad: the CoM 3-7 cm
+    ahead of the support centre), a CoM task to that centre and the posture task."""
     state = RobotState(robot)
+    q = state.q.copy()
+    for side in ("right", "left"):
+        q[7 + robot.joint_index(robot.module.skeleton[f"{side}_shoulder"])] = -1.5
+    state.update(q, np.zeros(robot.nv))
     stack = TaskStack(robot, dt=DT, mode="dynamic")
     for surface in ("RightSole", "LeftSole"):
         stack.add_contact(Contact(surface, robot.surface(surface)))

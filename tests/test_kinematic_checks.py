@@ -13,6 +13,7 @@ from mcret.backends.kinematic import GeometricContacts
 from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
+from robot_bodies import link_body
 
 
 def _run(tmp_path: Path, data: dict) -> dict:
@@ -23,19 +24,21 @@ def _run(tmp_path: Path, data: dict) -> dict:
 
 
 def test_geometric_contacts_match_the_hull_distances(robot: RobotModel) -> None:
-    """Half-sitting 2 mm up (its lowest sole corner is 0.9 mm below the floor), only the box through the
-    right hand touches (its hull); 1 cm lower the soles touch the floor too."""
+    """Half-sitting 2 mm up, only a box around the right hand's surface touches (the hand's hull); 1 cm lower
+    the soles touch the floor too."""
     scene = Scene()
     scene.add_plane("floor", 0.0, 0.8, "ground")
-    scene.add_box("block", (0.1, 0.1, 0.1), (0.132, -0.344, 0.731), (0.0, 0.0, 0.0), 0.7, {})
+    state = RobotState(robot)
+    centre = state.frame_pose(robot.surface(robot.module.links_of_interest["right_hand"].surface).frame_id)
+    scene.add_box("block", (0.1, 0.1, 0.1), tuple(centre.translation + [0.0, 0.0, 0.002]), (0.0, 0.0, 0.0), 0.7, {})
     contacts = GeometricContacts(robot, scene)
-    q = RobotState(robot).q.copy()
+    q = state.q.copy()
     q[2] += 0.002
     touching = {(c.link, c.body) for c in contacts.contacts(q)}
-    assert touching == {("R_WRIST_Y_S", "block")}
+    assert touching == {(link_body(robot, "right_hand"), "block")}
     q[2] -= 0.012  # the soles at ~ −1 cm
     touching = {(c.link, c.body) for c in contacts.contacts(q)}
-    assert {("R_ANKLE_P_S", "floor"), ("L_ANKLE_P_S", "floor")} <= touching
+    assert {(link_body(robot, "right_foot"), "floor"), (link_body(robot, "left_foot"), "floor")} <= touching
     assert {b for _, b in touching} == {"floor", "block"}
 
 

@@ -81,7 +81,7 @@ def test_the_dynamic_qp_brakes_a_joint_before_its_limit_within_the_reserve(robot
     state.update(q, v)
     com = stack.add_task(CoMTask("com", axes="xyz", stiffness=10, weight=10000))
     com.set_target(state.com.copy())
-    elbow = robot.joint_index("R_ELBOW_P")
+    elbow = robot.joint_index(robot.module.skeleton["right_elbow"])
     target = robot.half_sitting().copy()
     target[7 + elbow] = robot.q_max[7 + elbow] + 1.0
     stack.add_task(PostureTask("posture", robot.nv, target, stiffness=400, weight=10))

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import copy
+
 import coal
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from robot_bodies import link_body, role_body
 from mcret.errors import InputError
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
@@ -28,6 +31,11 @@ def _independent_distance(robot: RobotModel, state: RobotState, body: str, other
 
 
 def test_joint_and_velocity_limits_hold_toward_unreachable_targets(robot: RobotModel) -> None:
+    """Posture and hand targets far beyond the limits: joints stay inside their position and velocity bounds
+    and reach both. The velocity bounds are capped at 5 rad/s, which a joint can reach inside its range under
+    the braking reserve (G1's 20-37 rad/s cannot be: braking from 37 rad/s at 20 rad/s² takes 34 rad)."""
+    robot = copy.copy(robot)
+    robot.v_max = np.minimum(robot.v_max, np.r_[np.full(6, np.inf), np.full(robot.na, 5.0)])
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     beyond = np.where(np.arange(robot.na) % 2 == 0, robot.q_max[7:] + 0.7, robot.q_min[7:] - 0.7)
@@ -71,16 +79,16 @@ def _drive_hand(robot: RobotModel, target: np.ndarray, pairs: list[CollisionPair
 
 
 def test_hand_driven_into_the_torso_stays_at_the_security_distance(robot: RobotModel) -> None:
-    pairs = [p for p in robot.module.self_collisions if p.body1 == "R_WRIST_Y_S"]
-    torso = robot.collision_model.geometryObjects[robot.collision_body("WAIST_R_S")]
+    pairs = [p for p in robot.module.self_collisions if p.body1 == link_body(robot, "right_hand")]
+    torso = robot.collision_model.geometryObjects[robot.collision_body(role_body(robot, "chest"))]
     ref = RobotState(robot)
     target = (ref.data.oMi[torso.parentJoint] * torso.placement).translation + np.array([0.05, 0.0, 0.15])
 
     def check(state: RobotState) -> float:
         pose = state.data.oMi[torso.parentJoint] * torso.placement
-        return _independent_distance(robot, state, "R_WRIST_Y_S", torso.geometry, pose)
+        return _independent_distance(robot, state, link_body(robot, "right_hand"), torso.geometry, pose)
 
-    d_s = next(p.d_s for p in pairs if p.body2 == "WAIST_R_S")
+    d_s = next(p.d_s for p in pairs if p.body2 == role_body(robot, "chest"))
     closest = _drive_hand(robot, target, pairs, [], check)
     assert closest >= d_s - 1e-3
     assert closest < d_s + 0.01  # it was really pushed against the torso
@@ -89,11 +97,11 @@ def test_hand_driven_into_the_torso_stays_at_the_security_distance(robot: RobotM
 def test_hand_driven_into_a_table_stays_at_the_security_distance(robot: RobotModel) -> None:
     # top at z = 0.50 m, 15 cm below the hanging fingertips; the hand starts above the table
     table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.475))
-    pair = CollisionPairSpec(body1="R_WRIST_Y_S", body2="table", d_i=0.08, d_s=0.02, xi=0.5)
+    pair = CollisionPairSpec(body1=link_body(robot, "right_hand"), body2="table", d_i=0.08, d_s=0.02, xi=0.5)
     target = np.array([0.35, -0.30, 0.35])  # 15 cm into the table
 
     def check(state: RobotState) -> float:
-        return _independent_distance(robot, state, "R_WRIST_Y_S", table.shape, table.placement)
+        return _independent_distance(robot, state, link_body(robot, "right_hand"), table.shape, table.placement)
 
     closest = _drive_hand(robot, target, [pair], [table], check)
     assert closest >= pair.d_s - 1e-3
@@ -105,18 +113,18 @@ def test_a_touching_pair_touches_but_does_not_go_through(robot: RobotModel) -> N
     table, the body comes to the surface (within TOUCH_SECURITY) and no further; switched back, the pair's configured
     security distance returns."""
     table = box("table", (0.6, 1.0, 0.05), (0.40, -0.2, 0.475))
-    pair = CollisionPairSpec(body1="R_WRIST_Y_S", body2="table", d_i=0.08, d_s=0.02, xi=0.5)
+    pair = CollisionPairSpec(body1=link_body(robot, "right_hand"), body2="table", d_i=0.08, d_s=0.02, xi=0.5)
 
     def check(state: RobotState) -> float:
-        return _independent_distance(robot, state, "R_WRIST_Y_S", table.shape, table.placement)
+        return _independent_distance(robot, state, link_body(robot, "right_hand"), table.shape, table.placement)
 
     closest = _drive_hand(robot, np.array([0.35, -0.30, 0.35]), [pair], [table], check,
-                          touching=("table", "R_WRIST_Y_S"))
+                          touching=("table", link_body(robot, "right_hand")))
     assert TOUCH_SECURITY - 1e-3 <= closest < TOUCH_SECURITY + 0.004
     ca = CollisionAvoidance(robot, [pair], [table])
-    ca.set_touching("R_WRIST_Y_S", "table", True)
+    ca.set_touching(link_body(robot, "right_hand"), "table", True)
     assert (ca.d_i[0], ca.d_s[0]) == (pair.d_i, TOUCH_SECURITY)
-    ca.set_touching("R_WRIST_Y_S", "table", False)
+    ca.set_touching(link_body(robot, "right_hand"), "table", False)
     assert (ca.d_i[0], ca.d_s[0]) == (pair.d_i, pair.d_s)
 
 
@@ -124,12 +132,14 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
     """Each row's Jd q̇ is the time derivative of the distance it stands for (hull pairs, box vertices)."""
     rng = np.random.default_rng(3)
     table = box("table", (0.6, 1.0, 0.05), (0.45, -0.2, 0.70), rpy=(0.1, -0.2, 0.3))
-    pairs = [CollisionPairSpec(body1="R_WRIST_Y_S", body2="WAIST_R_S", d_i=5.0, d_s=0.0),
-             CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S", d_i=5.0, d_s=0.0),
-             CollisionPairSpec(body1="L_WRIST_Y_S", body2="table", d_i=5.0, d_s=0.0)]
+    pairs = [CollisionPairSpec(body1=link_body(robot, "right_hand"), body2=role_body(robot, "chest"), d_i=5.0, d_s=0.0),
+             CollisionPairSpec(body1=role_body(robot, "right_knee"), body2=role_body(robot, "left_knee"), d_i=5.0, d_s=0.0),
+             CollisionPairSpec(body1=link_body(robot, "left_hand"), body2="table", d_i=5.0, d_s=0.0)]
     ca = CollisionAvoidance(robot, pairs, [table], box_points=4)  # rows: 2 hull pairs, box witness + 4 vertices
+    for req in ca.gdata.distanceRequests:  # GJK stops within 1e-6 m by default (G1's hulls have ~1000 vertices):
+        req.gjk_tolerance = 1e-10          # difference distances exact to ~1e-9 m instead
     checked_vertices = 0
-    eps = 1e-5  # coal's GJK works to ~1e-8 m: a smaller step would difference its noise
+    eps = 1e-5
     for _ in range(6):
         state = random_state(robot, rng)
         ca.update(state)
@@ -155,7 +165,7 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
 
 
 def test_a_pair_listed_twice_is_refused(robot: RobotModel) -> None:
-    pair = CollisionPairSpec(body1="R_KNEE_S", body2="L_KNEE_S")
-    swapped = CollisionPairSpec(body1="L_KNEE_S", body2="R_KNEE_S", d_i=0.1)
-    with pytest.raises(InputError, match="L_KNEE_S ↔ R_KNEE_S is listed twice"):
+    pair = CollisionPairSpec(body1=role_body(robot, "right_knee"), body2=role_body(robot, "left_knee"))
+    swapped = CollisionPairSpec(body1=role_body(robot, "left_knee"), body2=role_body(robot, "right_knee"), d_i=0.1)
+    with pytest.raises(InputError, match=f"{swapped.body1} ↔ {swapped.body2} is listed twice"):
         CollisionAvoidance(robot, [pair, swapped])

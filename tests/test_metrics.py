@@ -58,13 +58,16 @@ def test_metrics_of_a_synthetic_log() -> None:
 
 
 def test_support_margin_against_the_feet_rectangle(robot: RobotModel) -> None:
-    """With no hip/ankle roll or yaw the soles are axis-aligned rectangles: the margin of a point inside
-    their hull is its distance to the nearest side of the bounding rectangle."""
+    """With straight legs (every leg joint at 0) the soles are axis-aligned rectangles: the margin of a point
+    inside their hull is its distance to the nearest side of the bounding rectangle."""
     q0 = robot.half_sitting()
-    for joint in ("R_HIP_R", "L_HIP_R", "R_HIP_Y", "L_HIP_Y", "R_ANKLE_R", "L_ANKLE_R"):
-        q0[7 + robot.joint_index(joint)] = 0.0
+    for name in ("RightSole", "LeftSole"):
+        for joint in robot.model.supports[robot.model.frames[robot.surface(name).frame_id].parentJoint][2:]:
+            q0[robot.model.joints[joint].idx_q] = 0.0
     state = RobotState(robot)
     state.update(q0, np.zeros(robot.nv))
+    for name in ("RightSole", "LeftSole"):
+        assert np.allclose(state.frame_pose(robot.surface(name).frame_id).rotation[2], [0, 0, -1], atol=1e-6)
     corners = []
     for name in ("RightSole", "LeftSole"):
         s = robot.surface(name)

@@ -39,7 +39,7 @@ def _tasks(robot: RobotModel) -> list[tuple[Task, Callable[[Task, RobotState], n
     pos_foot = PositionTask("lf_base", lf, relative_to=base)
     ori = OrientationTask("rh_ori", rh)
     normal = ContactNormalTask("rh_normal", rh, env_normal=[0.3, -0.2, 1.0])
-    upper_arm = DirectionTask("upper_arm", robot.frame_id("R_SHOULDER_P"), robot.frame_id("R_ELBOW_P"))
+    upper_arm = DirectionTask("upper_arm", *(robot.frame_id(robot.module.skeleton[r]) for r in ("right_shoulder", "right_elbow")))
     com_xy = CoMTask("com_xy")
     com_xyz = CoMTask("com_xyz", axes="xyz")
     posture = PostureTask("posture", robot.nv, robot.half_sitting())

@@ -85,8 +85,10 @@ def test_a_known_posture_gives_the_robot_targets_of_that_posture(robot: RobotMod
 
 
 def test_robot_segments_at_the_zero_posture_are_upright_with_hanging_arms(robot: RobotModel) -> None:
-    """The robot's own segment values: identity frames and arms straight down at the zero posture (the
-    convention the targets are mapped to); a blend starts there at rest and ends on the reference."""
+    """The robot's own segment values at the zero posture: identity frames (the convention the targets are
+    mapped to), directions the unit vector between the segment's two joints, upper arms hanging (JVRC-1's
+    forearms hang too; G1's point forward, its elbow's zero being a right angle); a blend starts there at rest
+    and ends on the reference."""
     state = RobotState(robot)
     q = robot.half_sitting()
     q[3:7] = [0.0, 0.0, 0.0, 1.0]
@@ -99,7 +101,10 @@ def test_robot_segments_at_the_zero_posture_are_upright_with_hanging_arms(robot:
         if seg.kind == "frame":
             np.testing.assert_allclose(value, np.eye(3), atol=1e-9)
         else:
-            assert value[2] < -0.99  # hanging
+            a, b = (state.frame_pose(f).translation for f in seg.frames)
+            np.testing.assert_allclose(value, (b - a) / np.linalg.norm(b - a), atol=1e-12)
+            if seg.name.endswith("upper_arm"):  # hanging (G1: its shoulder pitch joint leans the line 15° in)
+                assert value[2] < np.cos(np.radians(16.0 if robot.name == "g1" else 8.0)) * -1
     motion = _bent_person(MVN, 0.0)
     refs = SegmentReferences(motion, hip_heading(motion, "RightUpperLeg", "LeftUpperLeg"), SmoothingSpec())
     blended = BlendedSegments(refs, {s.name: s.value(state) for s in segments}, 1.0)
