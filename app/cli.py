@@ -51,7 +51,7 @@ def _bench(args: argparse.Namespace) -> int:
             print(f"mcret bench: unknown problem(s) {', '.join(unknown)}; choose from "
                   f"{', '.join(qp.PROBLEMS)}", file=sys.stderr)
             return EXIT_BAD_INPUT
-    results = qp.run(ticks=args.ticks, warmup=args.warmup, only=only)
+    results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only)
     if args.json:
         print(json.dumps(results, indent=2))
     else:
@@ -328,6 +328,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=2000, help="timed ticks per problem (default 2000)")
     bench.add_argument("--warmup", type=int, default=100, help="untimed ticks first (default 100)")
     bench.add_argument("--only", default="", help="comma-separated problems to run")
+    bench.add_argument("--robot", default="jvrc1", help="qp: the robot module (a shipped name such as g1, or a YAML "
+                       "file; default jvrc1)")
     bench.set_defaults(func=_bench)
 
     run = sub.add_parser("run", help="run a scenario")

@@ -76,11 +76,12 @@ def check_robot(name_or_path: str) -> RobotCheck:
     robot = load_robot(name_or_path)
     report = RobotCheck(robot.name, robot.na, len(robot.locked_joints), robot.mass)
     model = robot.model
-    body_of = {}
+    body_of: dict[int, str] = {}
     for frame in model.frames:
         if frame.type == pin.FrameType.BODY:
             body_of.setdefault(frame.parentJoint, frame.name)
-    report.link_masses = {body_of.get(j, model.names[j]): float(model.inertias[j].mass) for j in range(1, model.njoints)}
+    report.link_masses = {body_of.get(j, model.names[j]): float(model.inertias[j].mass)
+                          for j in range(1, model.njoints)}
     state = RobotState(robot)
     q0 = robot.half_sitting()
     state.update(q0, np.zeros(robot.nv))
@@ -138,7 +139,8 @@ def _stand_in_pybullet(robot: RobotModel, q0: np.ndarray, report: RobotCheck, fe
                                f"{report.drift * 1000:.1f} mm and tilted {report.tilt:.1f}° in {STAND_TIME:.0f} s "
                                f"(allowed {MAX_DRIFT * 1000:.0f} mm, {MAX_TILT:.0f}°)")
     if report.other_contacts:
-        report.problems.append(f"links other than the standing ones touched the floor: {', '.join(report.other_contacts)}")
+        report.problems.append("links other than the standing ones touched the floor: "
+                               + ", ".join(report.other_contacts))
 
 
 def format_check(report: RobotCheck) -> str:
@@ -153,7 +155,8 @@ def format_check(report: RobotCheck) -> str:
     lines.append(f"  stands on {', '.join(report.standing) or 'nothing'}; CoM {np.round(report.com, 3).tolist()} m, "
                  f"margin in the support polygon {report.com_margin * 1000:.1f} mm")
     if not np.isnan(report.drift):
-        lines.append(f"  PyBullet, {STAND_TIME:.0f} s servoed at the reference posture: drift {report.drift * 1000:.1f} mm, "
+        lines.append(f"  PyBullet, {STAND_TIME:.0f} s servoed at the reference posture: "
+                     f"drift {report.drift * 1000:.1f} mm, "
                      f"tilt {report.tilt:.2f}°, smallest CoM margin {report.min_margin * 1000:.1f} mm, other links on "
                      f"the floor: {', '.join(report.other_contacts) or 'none'}")
     lines.append("  " + ("; ".join(report.problems) if report.problems else "ok"))

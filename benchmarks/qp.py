@@ -1,4 +1,5 @@
-"""Per-tick timing of the whole-body QP (update + build + solve) on JVRC-1, three standard problems.
+"""Per-tick timing of the whole-body QP (update + build + solve) on a robot (JVRC-1 by default), three standard
+problems.
 
 - ``kinematic``: QP (12), hands + feet position tasks, foot contact-orientation tasks, posture, the
   robot module's self-collision pairs, hands moving on circles.
@@ -157,15 +158,22 @@ def dynamic_2_contacts(robot: RobotModel, ticks: int, warmup: int,
     return _run(robot, stack, state, ticks, warmup, _circles(hands), hot_start)
 
 
-def hands_on_table_state(robot: RobotModel, table_height: float = 0.72) -> RobotState:
-    """Half-sitting with both hand contact surfaces put flat on a table top by the kinematic QP (fixed base)."""
+TABLE = (0.36, 0.30, 0.87)  # where the hands are put [fractions of the reference posture's base height]: ahead,
+#                             to each side, up (JVRC-1: 0.30 m, +-0.25 m, 0.72 m; G1: 0.27 m, +-0.23 m, 0.66 m)
+
+
+def hands_on_table_state(robot: RobotModel) -> RobotState:
+    """Half-sitting with both hand contact surfaces put flat on a table top by the kinematic QP (fixed base);
+    the table's place scales with the robot's size (:data:`TABLE`)."""
+    height = robot.module.half_sitting.base.xyz[2]
+    ahead, side, table_height = (f * height for f in TABLE)
     state = RobotState(robot)
     stack = TaskStack(robot, dt=DT, mode="kinematic")
     stack.set_fixed_base(True)
-    for surface, y in (("RightHand", -0.25), ("LeftHand", 0.25)):
+    for surface, y in (("RightHand", -side), ("LeftHand", side)):
         fid = robot.surface(surface).frame_id
         pos = PositionTask(surface, fid, stiffness=20.0, weight=100.0)
-        pos.set_target(np.array([0.30, y, table_height]))
+        pos.set_target(np.array([ahead, y, table_height]))
         stack.add_task(pos)
         stack.add_task(ContactNormalTask(f"{surface}_normal", fid, [0, 0, 1], stiffness=20.0, weight=100.0))
     stack.add_task(PostureTask("posture", robot.nv, robot.half_sitting(), stiffness=5.0, weight=1.0))

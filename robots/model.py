@@ -14,7 +14,6 @@ from scipy.spatial import ConvexHull
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.module import RobotModule, SurfaceSpec
 
-
 SURFACE_TOLERANCE = 0.005  # [m] how far a contact surface's centre may lie off its link's collision hull
 
 

@@ -304,8 +304,8 @@ class WholeBody(Strict):
 
     The robot module's skeleton names the robot links (``chest``, ``head``, the shoulder, elbow and wrist
     frames). A group left at its default is skipped on a robot whose skeleton lacks its links (G1's head is
-    rigidly part of its torso); a group given explicitly needs them. A hand that is being put on a surface or is in contact gives its arm's direction tasks up: the
-    contact and its placement keep their priority.
+    rigidly part of its torso); a group given explicitly needs them. A hand that is being put on a surface or
+    is in contact gives its arm's direction tasks up: the contact and its placement keep their priority.
     """
 
     torso: Gain | None = Gain(stiffness=40.0, weight=50.0)

@@ -18,8 +18,8 @@ from mcret.motion.segments import (
     SEGMENTS,
     SegmentKind,
     SegmentReferences,
-    roles_needed,
     kind_of,
+    roles_needed,
 )
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from robot_bodies import link_body
 from scenario_factory import scenario_dict, write
 
 from mcret.app.cli import main
@@ -13,7 +14,6 @@ from mcret.backends.kinematic import GeometricContacts
 from mcret.environment.scene import Scene
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
-from robot_bodies import link_body
 
 
 def _run(tmp_path: Path, data: dict) -> dict:
@@ -30,7 +30,8 @@ def test_geometric_contacts_match_the_hull_distances(robot: RobotModel) -> None:
     scene.add_plane("floor", 0.0, 0.8, "ground")
     state = RobotState(robot)
     centre = state.frame_pose(robot.surface(robot.module.links_of_interest["right_hand"].surface).frame_id)
-    scene.add_box("block", (0.1, 0.1, 0.1), tuple(centre.translation + [0.0, 0.0, 0.002]), (0.0, 0.0, 0.0), 0.7, {})
+    at = tuple(centre.translation + np.array([0.0, 0.0, 0.002]))
+    scene.add_box("block", (0.1, 0.1, 0.1), at, (0.0, 0.0, 0.0), 0.7, {})
     contacts = GeometricContacts(robot, scene)
     q = state.q.copy()
     q[2] += 0.002

@@ -8,8 +8,8 @@ import coal
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from robot_bodies import link_body, role_body
+
 from mcret.errors import InputError
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.module import CollisionPairSpec
@@ -132,8 +132,10 @@ def test_collision_distance_jacobian_matches_finite_differences(robot: RobotMode
     """Each row's Jd q̇ is the time derivative of the distance it stands for (hull pairs, box vertices)."""
     rng = np.random.default_rng(3)
     table = box("table", (0.6, 1.0, 0.05), (0.45, -0.2, 0.70), rpy=(0.1, -0.2, 0.3))
-    pairs = [CollisionPairSpec(body1=link_body(robot, "right_hand"), body2=role_body(robot, "chest"), d_i=5.0, d_s=0.0),
-             CollisionPairSpec(body1=role_body(robot, "right_knee"), body2=role_body(robot, "left_knee"), d_i=5.0, d_s=0.0),
+    hand, torso = link_body(robot, "right_hand"), role_body(robot, "chest")
+    knees = role_body(robot, "right_knee"), role_body(robot, "left_knee")
+    pairs = [CollisionPairSpec(body1=hand, body2=torso, d_i=5.0, d_s=0.0),
+             CollisionPairSpec(body1=knees[0], body2=knees[1], d_i=5.0, d_s=0.0),
              CollisionPairSpec(body1=link_body(robot, "left_hand"), body2="table", d_i=5.0, d_s=0.0)]
     ca = CollisionAvoidance(robot, pairs, [table], box_points=4)  # rows: 2 hull pairs, box witness + 4 vertices
     for req in ca.gdata.distanceRequests:  # GJK stops within 1e-6 m by default (G1's hulls have ~1000 vertices):

@@ -12,7 +12,6 @@ import pytest
 import yaml
 
 from mcret.app.cli import main
-from mcret.app.robot_check import check_robot
 from mcret.errors import InputError
 from mcret.robots import RobotModel, RobotState
 from mcret.robots.loader import load_robot_module

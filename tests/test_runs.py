@@ -10,13 +10,14 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from conftest import g1_missing
 from scenario_factory import reach_table_scenario, scenario_dict, write
 
 from mcret.app.cli import main
 from mcret.backends.registry import available_backends, make_backend
 from mcret.environment.scene import Scene
 from mcret.errors import UnknownNameError
-from mcret.robots import RobotModel
+from mcret.robots import RobotModel, load_robot
 
 TABLE = Path(__file__).parents[1] / "scenarios" / "table.yaml"
 
@@ -34,8 +35,11 @@ def _summary(folder: Path) -> dict:
     return json.loads((folder / "summary.json").read_text())
 
 
+G1 = pytest.mark.skipif(g1_missing() is not None, reason=str(g1_missing()))
+
+
 @scenario_runs
-@pytest.mark.parametrize("name", ["table", "table_keyframes"])
+@pytest.mark.parametrize("name", ["table", "table_keyframes", pytest.param("g1/table", marks=G1)])
 def test_table_scenario_on_pybullet(tmp_path: Path, name: str) -> None:
     """Acceptance (issues 3–5): all 6 events in order, no fall, no self-collision, no unwanted robot–table
     contact; placement ≤ 1 cm and 5°, hand RMS ≤ 3 cm in free phases, foot slip ≤ 5 mm, CoM inside the
@@ -55,14 +59,14 @@ def test_table_scenario_on_pybullet(tmp_path: Path, name: str) -> None:
     assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values())
     assert m["slip_m"]["right_foot"] <= 0.005 and m["slip_m"]["left_foot"] <= 0.005
     assert m["com_margin"]["ticks_outside"] == 0 and m["com_margin"]["min_m"] > 0
-    if name == "table":  # whole-body tracking (issue 13): torso and head within 10°, free upper arms within 15°
+    if name != "table_keyframes":  # whole-body tracking (issue 13): torso, head within 10°, free upper arms 15°
         seg = m["segments"]
-        assert seg["torso"]["all_rms_deg"] <= 10 and seg["head"]["all_rms_deg"] <= 10
+        assert seg["torso"]["all_rms_deg"] <= 10 and seg.get("head", {"all_rms_deg": 0})["all_rms_deg"] <= 10
         assert seg["right_upper_arm"]["tracked_rms_deg"] <= 15 and seg["left_upper_arm"]["tracked_rms_deg"] <= 15
     log = np.load(tmp_path / "run" / "log.npz")
     assert len(log["time"]) == s["ticks"]
     # the simulator carried the robot: feet forces sum to its weight while standing still at the end
-    weight = 62.4 * 9.81
+    weight = load_robot(s["robot"]).mass * 9.81
     assert abs(log["sim_normal_force"][-1].sum() - weight) < 0.1 * weight
 
 
@@ -94,6 +98,21 @@ def test_hands_free_in_real_time(tmp_path: Path) -> None:
     m = s["metrics"]
     assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values()) and m["com_margin"]["ticks_outside"] == 0
     assert s["unwanted_contact_count"] == 0 and s["min_self_collision_distance_m"] > 0
+
+
+@scenario_runs
+@G1
+def test_g1_hands_free_on_pybullet(tmp_path: Path) -> None:
+    """Issue 15: the G1 module's hands_free (the same recording and gains as JVRC-1's): Done, hands RMS ≤ 3 cm, CoM
+    inside the support every tick, no unwanted contact, no self-collision, torso within 10°."""
+    code = main(["run", str(TABLE.parent / "g1" / "hands_free.yaml"), "--out", str(tmp_path / "run"), "--quiet"])
+    s = _summary(tmp_path / "run")
+    assert code == 0, s["reason"]
+    assert s["robot"] == "g1" and not s["fall"]
+    m = s["metrics"]
+    assert all(t["rms_m"] <= 0.03 for t in m["tracking"].values()) and m["com_margin"]["ticks_outside"] == 0
+    assert s["unwanted_contact_count"] == 0 and s["min_self_collision_distance_m"] > 0
+    assert m["segments"]["torso"]["all_rms_deg"] <= 10
 
 
 @scenario_runs
