@@ -12,6 +12,7 @@ from mcret.backends.pybullet import PybulletBackend
 from mcret.environment.scene import Scene
 from mcret.robots.loader import load_robot
 from mcret.robots.model import RobotModel
+from mcret.robots.spatial import tilt_deg
 from mcret.robots.state import RobotState
 from mcret.tasks.support import contact_support_polygon, signed_margin, weight_bearing
 
@@ -64,11 +65,6 @@ def _standing_surfaces(robot: RobotModel, state: RobotState) -> list[tuple[str, 
         if weight_bearing(pose) and abs(pose.translation[2]) <= GROUND_TOLERANCE:
             out.append((name, pose))
     return out
-
-
-def _tilt_deg(q: np.ndarray) -> float:
-    z = pin.Quaternion(q[6], q[3], q[4], q[5]).toRotationMatrix()[:, 2]
-    return float(np.degrees(np.arccos(np.clip(z[2], -1.0, 1.0))))
 
 
 def check_robot(name_or_path: str) -> RobotCheck:
@@ -126,7 +122,7 @@ def _stand_in_pybullet(robot: RobotModel, q0: np.ndarray, report: RobotCheck, fe
             backend.write(hold)
             reading = backend.read()
             state.update(reading.q, reading.v)
-            tilt = max(tilt, _tilt_deg(reading.q))
+            tilt = max(tilt, tilt_deg(pin.XYZQUATToSE3(reading.q[:7]).rotation))
             placed = [(robot.surface(n), state.frame_pose(robot.surface(n).frame_id)) for n in report.standing]
             margin = min(margin, signed_margin(state.com, contact_support_polygon(placed)))
             others |= {c.link for c in reading.contacts if c.link not in feet}

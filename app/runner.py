@@ -32,6 +32,7 @@ from mcret.benchmarks.timing import timing_stats
 from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.motion.segments import segment_error_deg
 from mcret.robots.model import RobotModel
+from mcret.robots.spatial import tilt_deg
 from mcret.robots.state import integrate
 from mcret.scenario.loader import LoadedScenario
 from mcret.states.base import LOWER
@@ -208,7 +209,7 @@ class Runner:
         ctx = self.ctx
         problems: list[Condition] = []
         base = pin.XYZQUATToSE3(measured.q[:7])
-        tilt = math.degrees(math.acos(float(np.clip(base.rotation[2, 2], -1.0, 1.0))))
+        tilt = tilt_deg(base.rotation)
         self.max_tilt_deg = max(self.max_tilt_deg, tilt)
         if not ctx.on_lifter:
             self.min_base_height = min(self.min_base_height, float(base.translation[2]))

@@ -10,16 +10,14 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from mcret.errors import InputError
-from mcret.robots.model import RobotModel
+from mcret.robots.model import RobotModel, find_mesh
 
 
-def mesh_path(robot: RobotModel, uri: str) -> Path:
-    """The file of a ``package://NAME/...`` mesh URI: the first of the robot's package folders holding it."""
-    rest = uri[len("package://"):]
-    for folder in robot.package_dirs:
-        if (folder / rest).is_file():
-            return folder / rest
-    raise InputError(f"{robot.urdf_path}: mesh {uri} not found under {', '.join(map(str, robot.package_dirs))}")
+def _absolute_mesh(robot: RobotModel, uri: str) -> str:
+    path = find_mesh(uri, robot.urdf_path, robot.package_dirs)
+    if path is None:  # the model's loading checked every mesh: only a file removed since gets here
+        raise InputError(f"{robot.urdf_path}: mesh {uri} not found under {', '.join(map(str, robot.package_dirs))}")
+    return str(path)
 
 
 def simulator_urdf(robot: RobotModel, out_dir: Path | None = None) -> Path:
@@ -29,8 +27,7 @@ def simulator_urdf(robot: RobotModel, out_dir: Path | None = None) -> Path:
     mass = robot.module.pybullet.missing_inertial_mass
     for mesh in root.iter("mesh"):
         name = mesh.get("filename", "")
-        if name.startswith("package://"):
-            mesh.set("filename", str(mesh_path(robot, name)))
+        mesh.set("filename", _absolute_mesh(robot, name))  # the fixed URDF is written to another folder
     from_visual = set(robot.module.collision_from_visual)
     for link in root.findall("link"):
         if link.get("name") in from_visual and link.find("collision") is None:

@@ -17,18 +17,24 @@ from mcret.robots.module import RobotModule, SurfaceSpec
 SURFACE_TOLERANCE = 0.005  # [m] how far a contact surface's centre may lie off its link's collision hull
 
 
+def find_mesh(uri: str, urdf: Path, package_dirs: list[Path]) -> Path | None:
+    """The file a URDF mesh ``filename`` names (``package://NAME/...`` in the first package folder holding it,
+    ``file://`` or a path, relative to the URDF's folder), or None when it is not there."""
+    if uri.startswith("package://"):
+        rest = uri[len("package://"):]
+        return next((d / rest for d in package_dirs if (d / rest).is_file()), None)
+    path = Path(uri[len("file://"):] if uri.startswith("file://") else uri)
+    path = path if path.is_absolute() else urdf.parent / path
+    return path if path.is_file() else None
+
+
 def _check_meshes(urdf: Path, package_dirs: list[Path]) -> None:
     """Every mesh file the URDF names exists (a clear error instead of Pinocchio's)."""
     root = ET.parse(urdf).getroot()
     for link in root.findall("link"):
         for mesh in link.iter("mesh"):
             uri = mesh.get("filename", "")
-            if uri.startswith("package://"):
-                found = any((d / uri[len("package://"):]).is_file() for d in package_dirs)
-            else:
-                path = Path(uri[len("file://"):] if uri.startswith("file://") else uri)
-                found = (path if path.is_absolute() else urdf.parent / path).is_file()
-            if not found:
+            if find_mesh(uri, urdf, package_dirs) is None:
                 raise InputError(f"{urdf}: link {link.get('name')!r} names the mesh {uri}, which is not there "
                                  f"(looked under {', '.join(str(d) for d in package_dirs)})")
 
@@ -284,8 +290,7 @@ class RobotModel:
         """Every surface on a collision body lies on that body's hull (within :data:`SURFACE_TOLERANCE`)."""
         for name, surface in self.surfaces.items():
             frame = self.model.frames[surface.frame_id]
-            clouds = [self.hull_points[b] for b in self.collision_body_names
-                      if self.model.frames[self.frame_id(b)].parentJoint == frame.parentJoint]
+            clouds = [self.hull_points[b] for b in self.bodies_moving_with(name)]
             if not clouds:
                 continue
             hull = ConvexHull(np.vstack(clouds))

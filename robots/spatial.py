@@ -1,6 +1,8 @@
-"""Small 3-vector helpers: numpy's generic ``cross`` costs ~40 µs a call, these ~1 µs."""
+"""Small 3-vector and rotation helpers: numpy's generic ``cross`` costs ~40 µs a call, these ~1 µs."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -10,6 +12,11 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
     b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def tilt_deg(rotation: np.ndarray) -> float:
+    """Angle [deg] between a body's z axis (the third column of its rotation matrix) and the world's."""
+    return math.degrees(math.acos(min(1.0, max(-1.0, float(rotation[2, 2])))))
 
 
 def skew(w: np.ndarray) -> np.ndarray:

@@ -313,17 +313,21 @@ class WholeBody(Strict):
     upper_arms: Gain | None = Gain(stiffness=40.0, weight=20.0)
     forearms: Gain | None = Gain(stiffness=40.0, weight=10.0)
 
+    @staticmethod
+    def group_of(segment: str) -> str:
+        """The field holding the gain of one segment of :data:`mcret.motion.segments.SEGMENTS`."""
+        if segment in ("torso", "head"):
+            return segment
+        return "upper_arms" if segment.endswith("upper_arm") else "forearms"
+
     def explicit(self, segment: str) -> bool:
         """Whether the scenario set the gain of this segment's group itself (not left at its default)."""
-        group = segment if segment in ("torso", "head") else (
-            "upper_arms" if segment.endswith("upper_arm") else "forearms")
-        return group in self.model_fields_set
+        return self.group_of(segment) in self.model_fields_set
 
     def gain_of(self, segment: str) -> Gain | None:
         """The gain of one segment of :data:`mcret.motion.segments.SEGMENTS`."""
-        if segment in ("torso", "head"):
-            return self.torso if segment == "torso" else self.head
-        return self.upper_arms if segment.endswith("upper_arm") else self.forearms
+        gain: Gain | None = getattr(self, self.group_of(segment))
+        return gain
 
 
 class StateEntry(BaseModel):

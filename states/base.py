@@ -56,8 +56,9 @@ class State:
     failure: ClassVar[bool] = False
 
     def __init__(self, params: BaseModel | None = None) -> None:
+        """Args: params: the state's parameters (a :attr:`Params` instance); None gives the type's defaults."""
         self._added: list[str] = []
-        self.params = params
+        self.params = params if params is not None or self.Params is None else self.Params()
 
     @classmethod
     def check(cls, params: BaseModel | None, joint_names: list[str]) -> list[tuple[tuple[str | int, ...], str]]:

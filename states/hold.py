@@ -29,7 +29,7 @@ class Hold(State):
     Params = HoldParams
 
     def __init__(self, params: BaseModel | None = None) -> None:
-        super().__init__(params if params is not None else HoldParams())
+        super().__init__(params)
         self.elapsed = 0.0
 
     def start(self, ctx: Context) -> None:

@@ -37,7 +37,7 @@ class Posture(State):
     Params = PostureParams
 
     def __init__(self, params: BaseModel | None = None) -> None:
-        super().__init__(params if params is not None else PostureParams())
+        super().__init__(params)
         self.elapsed = 0.0
         self.target = np.zeros(0)
 
