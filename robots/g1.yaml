@@ -86,9 +86,12 @@ skeleton:
 
 # Links whose collision shapes get a convex hull for distance queries (each merges every shape fixed to its
 # joint: the torso's hull holds the head, the wrist-yaw hull the rubber hand, the pelvis hull its contour).
+# Every link with a collision mesh in the URDF is one, the hip pitch and roll housings included (they stand
+# out beside the pelvis at table height: without hulls the controller could not keep them off a table).
 collision_bodies: [pelvis_contour_link, torso_link, right_shoulder_yaw_link, left_shoulder_yaw_link,
                    right_elbow_link, left_elbow_link, right_wrist_pitch_link, left_wrist_pitch_link,
-                   right_wrist_yaw_link, left_wrist_yaw_link, right_hip_yaw_link, left_hip_yaw_link,
+                   right_wrist_yaw_link, left_wrist_yaw_link, right_hip_pitch_link, left_hip_pitch_link,
+                   right_hip_roll_link, left_hip_roll_link, right_hip_yaw_link, left_hip_yaw_link,
                    right_knee_link, left_knee_link, right_ankle_roll_link, left_ankle_roll_link]
 
 # Every collision body against every environment box: the defaults; the wrist links sit 5-10 mm above a
