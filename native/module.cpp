@@ -1,0 +1,228 @@
+// Python bindings of the compiled per-tick kernels: mcret._native.
+#include <pybind11/eigen.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/numpy.h>
+#include <pybind11/stl.h>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "kinematics.hpp"
+#include "qp.hpp"
+#include "tasks.hpp"
+
+namespace py = pybind11;
+using namespace mcret;
+
+namespace {
+
+using DArray = py::array_t<double, py::array::c_style | py::array::forcecast>;
+using IArray = py::array_t<int, py::array::c_style | py::array::forcecast>;
+using BArray = py::array_t<bool, py::array::c_style | py::array::forcecast>;
+
+void check_size(const py::array& a, py::ssize_t n, const char* what) {
+  if (a.size() != n) throw std::invalid_argument(std::string(what) + ": expected " + std::to_string(n) + " values");
+}
+
+std::vector<Mat3> mats(const DArray& a, py::ssize_t n, const char* what) {
+  check_size(a, 9 * n, what);
+  std::vector<Mat3> out(n);
+  const double* p = a.data();
+  for (py::ssize_t i = 0; i < n; ++i)
+    out[i] = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(p + 9 * i);
+  return out;
+}
+
+std::vector<Vec3> vecs(const DArray& a, py::ssize_t n, const char* what) {
+  check_size(a, 3 * n, what);
+  std::vector<Vec3> out(n);
+  const double* p = a.data();
+  for (py::ssize_t i = 0; i < n; ++i) out[i] = Vec3(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
+  return out;
+}
+
+std::vector<int> ints(const IArray& a) { return std::vector<int>(a.data(), a.data() + a.size()); }
+
+Tree make_tree(int nq, int nv, const IArray& parent, const IArray& kind, const IArray& iq, const IArray& iv,
+               const DArray& place_R, const DArray& place_p, const DArray& axis, const DArray& mass,
+               const DArray& lever, const IArray& frame_joint, const DArray& frame_R, const DArray& frame_p) {
+  Tree t;
+  t.nq = nq;
+  t.nv = nv;
+  const py::ssize_t nj = parent.size(), nf = frame_joint.size();
+  for (const py::array* a : {static_cast<const py::array*>(&kind), static_cast<const py::array*>(&iq),
+                             static_cast<const py::array*>(&iv), static_cast<const py::array*>(&mass)})
+    check_size(*a, nj, "joint arrays");
+  t.parent = ints(parent);
+  t.kind = ints(kind);
+  t.iq = ints(iq);
+  t.iv = ints(iv);
+  t.place_R = mats(place_R, nj, "place_R");
+  t.place_p = vecs(place_p, nj, "place_p");
+  t.axis = vecs(axis, nj, "axis");
+  t.mass.assign(mass.data(), mass.data() + nj);
+  t.lever = vecs(lever, nj, "lever");
+  t.frame_joint = ints(frame_joint);
+  t.frame_R = mats(frame_R, nf, "frame_R");
+  t.frame_p = vecs(frame_p, nf, "frame_p");
+  for (py::ssize_t i = 1; i < nj; ++i) {
+    if (t.parent[i] < 0 || t.parent[i] >= i) throw std::invalid_argument("parents must come before children");
+    if (t.kind[i] == kFreeFlyer && t.parent[i] != 0) throw std::invalid_argument("a free flyer must be a root");
+  }
+  for (int f : t.frame_joint)
+    if (f < 0 || f >= nj) throw std::invalid_argument("frame on an unknown joint");
+  return t;
+}
+
+py::array view(const RowMat& m, py::handle owner) {
+  return py::array_t<double>({m.rows(), m.cols()}, {m.cols() * static_cast<py::ssize_t>(sizeof(double)),
+                                                    static_cast<py::ssize_t>(sizeof(double))},
+                             m.data(), owner);
+}
+
+// The task table keeps the Python parameter blocks alive while the kernel reads them.
+struct PyTaskCost {
+  std::shared_ptr<Kinematics> kin;
+  TaskCost cost;
+  std::vector<DArray> blocks;
+  std::vector<TaskRef> refs;
+  explicit PyTaskCost(std::shared_ptr<Kinematics> k) : kin(std::move(k)), cost(*kin) {}
+};
+
+}  // namespace
+
+PYBIND11_MODULE(_native, m) {
+  m.doc() = "Compiled per-tick kernels of mcret (kinematics, task cost, joint bounds, active-set QP step)";
+
+  py::class_<Kinematics, std::shared_ptr<Kinematics>>(m, "Kinematics")
+      .def(py::init([](int nq, int nv, const IArray& parent, const IArray& kind, const IArray& iq,
+                       const IArray& iv, const DArray& place_R, const DArray& place_p, const DArray& axis,
+                       const DArray& mass, const DArray& lever, const IArray& frame_joint, const DArray& frame_R,
+                       const DArray& frame_p) {
+             return std::make_shared<Kinematics>(make_tree(nq, nv, parent, kind, iq, iv, place_R, place_p, axis,
+                                                           mass, lever, frame_joint, frame_R, frame_p));
+           }),
+           py::arg("nq"), py::arg("nv"), py::arg("parent"), py::arg("kind"), py::arg("iq"), py::arg("iv"),
+           py::arg("place_R"), py::arg("place_p"), py::arg("axis"), py::arg("mass"), py::arg("lever"),
+           py::arg("frame_joint"), py::arg("frame_R"), py::arg("frame_p"))
+      .def("update",
+           [](Kinematics& k, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v) {
+             if (q.size() != k.tree().nq || v.size() != k.tree().nv)
+               throw std::invalid_argument("q and v must have nq and nv values");
+             k.update(q.data(), v.data());
+           })
+      .def_property_readonly("frame_rot", [](py::object self) {
+        return view(self.cast<Kinematics&>().frame_rot, self);
+      })
+      .def_property_readonly("frame_pos", [](py::object self) {
+        return view(self.cast<Kinematics&>().frame_pos, self);
+      })
+      .def_property_readonly("frame_motion", [](py::object self) {
+        return view(self.cast<Kinematics&>().frame_motion, self);
+      })
+      .def_property_readonly("com_jacobian", [](py::object self) {
+        return view(self.cast<Kinematics&>().com_jacobian, self);
+      })
+      .def("com_terms", [](const Kinematics& k) {
+        return py::make_tuple(Vec(k.com), Vec(k.com_vel), Vec(k.com_drift));
+      })
+      .def_property_readonly("total_mass", [](const Kinematics& k) { return k.total_mass; })
+      .def("frame_jacobian",
+           [](const Kinematics& k, int f) {
+             if (f < 0 || f >= k.nframes()) throw std::out_of_range("frame id");
+             RowMat J(6, k.tree().nv);
+             k.point_jacobian(k.tree().frame_joint[f], k.frame_pos.row(f).transpose(), J.data());
+             return J;
+           })
+      .def("joint_jacobian",
+           [](const Kinematics& k, int j) {
+             if (j < 0 || j >= k.njoints()) throw std::out_of_range("joint id");
+             RowMat J(6, k.tree().nv);
+             k.point_jacobian(j, k.o[j], J.data());
+             return J;
+           })
+      .def("joint_motion",
+           [](const Kinematics& k, int j) {
+             if (j < 0 || j >= k.njoints()) throw std::out_of_range("joint id");
+             Vec out(12);
+             out << k.vo[j], k.w[j], k.ao[j], k.alpha[j];
+             return out;
+           })
+      .def("joint_placement", [](const Kinematics& k, int j) {
+        if (j < 0 || j >= k.njoints()) throw std::out_of_range("joint id");
+        return py::make_tuple(Mat3(k.R[j]), Vec3(k.o[j]));
+      });
+
+  py::class_<PyTaskCost>(m, "TaskCost")
+      .def(py::init<std::shared_ptr<Kinematics>>())
+      .def("set_tasks",
+           [](PyTaskCost& c, const py::list& tasks) {
+             std::vector<DArray> blocks;
+             std::vector<TaskRef> refs;
+             for (const py::handle& item : tasks) {
+               const auto t = item.cast<py::tuple>();
+               DArray block = t[4].cast<DArray>();
+               if (!block.writeable() || block.ptr() != t[4].ptr())
+                 throw std::invalid_argument("a task's parameter block must be a C-contiguous float64 array");
+               blocks.push_back(block);
+               refs.push_back({t[0].cast<int>(), t[1].cast<int>(), t[2].cast<int>(), t[3].cast<int>(),
+                               blocks.back().data()});
+             }
+             c.cost.set_tasks(refs);
+             c.blocks = std::move(blocks);
+             c.refs = std::move(refs);
+           })
+      .def("compute",
+           [](PyTaskCost& c, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, Eigen::Ref<RowMat> H,
+              Eigen::Ref<Vec> g) {
+             const int nv = c.kin->tree().nv;
+             if (H.rows() != nv || H.cols() != nv || g.size() != nv) throw std::invalid_argument("H, g size");
+             c.cost.compute(q.data(), v.data(), H.data(), g.data());
+           })
+      .def("rows", [](PyTaskCost& c, int i, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v) {
+        if (i < 0 || i >= static_cast<int>(c.refs.size())) throw std::out_of_range("task index");
+        const TaskRef& t = c.refs[i];
+        RowMat A(t.dim, c.kin->tree().nv);
+        Vec r(t.dim);
+        c.cost.rows(t, q.data(), v.data(), A.data(), r.data());
+        return py::make_tuple(A, r);
+      });
+
+  m.def("joint_acceleration_bounds",
+        [](const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& q_min,
+           const Eigen::Ref<const Vec>& q_max, const Eigen::Ref<const Vec>& v_max, double dt,
+           std::optional<Eigen::Ref<const Vec>> stop, Eigen::Ref<Vec> lower, Eigen::Ref<Vec> upper) {
+          const auto n = q.size();
+          if (v.size() != n || q_min.size() != n || q_max.size() != n || v_max.size() != n || lower.size() != n ||
+              upper.size() != n || (stop && stop->size() != n))
+            throw std::invalid_argument("joint arrays of different sizes");
+          joint_acceleration_bounds(static_cast<int>(n), q.data(), v.data(), q_min.data(), q_max.data(),
+                                    v_max.data(), dt, stop ? stop->data() : nullptr, lower.data(), upper.data());
+        });
+
+  m.def("solve_on_active_set",
+        [](const Eigen::Ref<const RowMat>& H, const Eigen::Ref<const Vec>& g, const Eigen::Ref<const RowMat>& A,
+           const Eigen::Ref<const Vec>& b, const Eigen::Ref<const RowMat>& C, const Eigen::Ref<const Vec>& l,
+           const Eigen::Ref<const Vec>& u, const Eigen::Ref<const Vec>& lb, const Eigen::Ref<const Vec>& ub,
+           const BArray& rows_lower, const BArray& rows_upper, const BArray& box_lower, const BArray& box_upper,
+           int k, double tol) -> py::object {
+          const auto n = g.size();
+          if (H.rows() != n || H.cols() != n || A.cols() != n || C.cols() != n || b.size() != A.rows() ||
+              l.size() != C.rows() || u.size() != C.rows() || lb.size() != n || ub.size() != n ||
+              rows_lower.size() != C.rows() || rows_upper.size() != C.rows() || box_lower.size() != n ||
+              box_upper.size() != n || k < 0 || k > n)
+            throw std::invalid_argument("QP arrays of inconsistent sizes");
+          ActiveSetResult r;
+          {
+            py::gil_scoped_release release;
+            r = solve_on_active_set(H, g, A, b, C, l, u, lb, ub,
+                                    reinterpret_cast<const uint8_t*>(rows_lower.data()),
+                                    reinterpret_cast<const uint8_t*>(rows_upper.data()),
+                                    reinterpret_cast<const uint8_t*>(box_lower.data()),
+                                    reinterpret_cast<const uint8_t*>(box_upper.data()), k, tol);
+          }
+          if (!r.ok) return py::none();
+          return py::make_tuple(r.x, r.y, r.z);
+        });
+}
