@@ -44,8 +44,10 @@ FEET = {"right_foot": "RightSole", "left_foot": "LeftSole"}
 
 @dataclass
 class Timings:
-    """Per-tick durations [s] of each part of the tick."""
+    """Per-tick durations [s]: the whole tick (the state update, the stack's build and solve with everything
+    it does around them, the integration of q̈ — what the peers' per-tick figures hold too) and its parts."""
 
+    tick: list[float] = field(default_factory=list)
     update: list[float] = field(default_factory=list)
     build: list[float] = field(default_factory=list)
     solve: list[float] = field(default_factory=list)
@@ -54,7 +56,7 @@ class Timings:
 
     def summary(self) -> dict[str, object]:
         """Median / p99 / max in milliseconds of the whole tick and of each part."""
-        total = np.array(self.update) + np.array(self.build) + np.array(self.solve)
+        total = np.array(self.tick)
 
         def stats(a: np.ndarray) -> dict[str, float]:
             return {k: round(v, 4) for k, v in timing_stats(a).items()}
@@ -84,11 +86,13 @@ def _run(robot: RobotModel, stack: TaskStack, state: RobotState, ticks: int, war
         state.update(q, v)
         t1 = time.perf_counter()
         sol = stack.solve(state)
+        q, v = integrate(robot.model, q, v, sol.qdd, DT)
+        t2 = time.perf_counter()
         if k >= warmup:
+            timings.tick.append(t2 - t0)
             timings.update.append(t1 - t0)
             timings.build.append(sol.build_time)
             timings.solve.append(sol.solve_time)
-        q, v = integrate(robot.model, q, v, sol.qdd, DT)
     timings.shortcut_solves = solver.shortcut_solves - shortcut0
     timings.solver_solves = solver.solver_solves - solver0
     return timings

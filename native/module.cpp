@@ -8,6 +8,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "assemble.hpp"
 #include "kinematics.hpp"
 #include "qp.hpp"
 #include "tasks.hpp"
@@ -149,6 +150,18 @@ PYBIND11_MODULE(_native, m) {
              out << k.vo[j], k.w[j], k.ao[j], k.alpha[j];
              return out;
            })
+      .def("projected_row",
+           [](const Kinematics& k, int j, const Eigen::Ref<const Vec>& p, const Eigen::Ref<const Vec>& n) {
+             if (j <= 0 || j >= k.njoints() || p.size() != 3 || n.size() != 3)
+               throw std::invalid_argument("projected_row: a moving joint, a point and a normal");
+             const Vec3 pp = p, nn = n;
+             RowMat J(6, k.tree().nv);
+             k.point_jacobian(j, pp, J.data());
+             Vec row = J.topRows(3).transpose() * nn;
+             Vec3 lv, av, la, aa;
+             k.point_motion(j, pp, lv, av, la, aa);
+             return py::make_tuple(row, nn.dot(lv), nn.dot(la));
+           })
       .def("joint_placement", [](const Kinematics& k, int j) {
         if (j < 0 || j >= k.njoints()) throw std::out_of_range("joint id");
         return py::make_tuple(Mat3(k.R[j]), Vec3(k.o[j]));
@@ -188,6 +201,49 @@ PYBIND11_MODULE(_native, m) {
         c.cost.rows(t, q.data(), v.data(), A.data(), r.data());
         return py::make_tuple(A, r);
       });
+
+  m.def("assemble",
+        [](const Kinematics& kin, bool dynamic, const Eigen::Ref<const RowMat>& Hqq, const Eigen::Ref<const Vec>& gq,
+           const Eigen::Ref<const Vec>& lbq, const Eigen::Ref<const Vec>& ubq, const py::list& contacts,
+           const Eigen::Ref<const Vec>& v, double contact_gain, const Eigen::Ref<const RowMat>& M,
+           const Eigen::Ref<const Vec>& N, const Eigen::Ref<const RowMat>& Jd, const Eigen::Ref<const Vec>& d_lower,
+           const Eigen::Ref<const Vec>& tau_max, double force_reg, double rate_reg,
+           const Eigen::Ref<const Vec>& last_f) {
+          const int nv = kin.tree().nv;
+          if (Hqq.rows() != nv || Hqq.cols() != nv || gq.size() != nv || lbq.size() != nv || ubq.size() != nv ||
+              v.size() != nv || Jd.cols() != nv || Jd.rows() != d_lower.size())
+            throw std::invalid_argument("assemble: arrays of inconsistent sizes");
+          if (dynamic && (M.rows() != nv || M.cols() != nv || N.size() != nv || tau_max.size() != nv - 6))
+            throw std::invalid_argument("assemble: M, N or tau_max of the wrong size");
+          std::vector<ContactBlock> blocks;
+          for (const py::handle& item : contacts) {
+            const auto t = item.cast<py::tuple>();
+            ContactBlock c{t[0].cast<int>(), t[1].cast<RowMat>(), t[2].cast<double>()};
+            if (c.frame < 0 || c.frame >= kin.nframes() || c.W_local.rows() != 6)
+              throw std::invalid_argument("assemble: a contact needs a frame id and a (6, n) wrench map");
+            blocks.push_back(std::move(c));
+          }
+          Assembled a = assemble(kin, dynamic, Hqq, gq, lbq, ubq, blocks, v.data(), contact_gain, M, N, Jd, d_lower,
+                                 tau_max, force_reg, rate_reg, last_f);
+          return py::make_tuple(a.H, a.g, a.A, a.b, a.C, a.l, a.u, a.lb, a.ub, a.JtW, a.W);
+        });
+
+  m.def("pair_bounds",
+        [](const Kinematics& kin, const IArray& joint1, const DArray& c1, const IArray& joint2, const DArray& c2,
+           const DArray& r, const DArray& box_RT, const DArray& half, const BArray& usable,
+           Eigen::Ref<Vec> out) {
+          const auto n = joint1.size();
+          if (joint2.size() != n || c1.size() != 3 * n || c2.size() != 3 * n || r.size() != n ||
+              box_RT.size() != 9 * n || half.size() != 3 * n || usable.size() != n || out.size() != n)
+            throw std::invalid_argument("pair_bounds: arrays of inconsistent sizes");
+          for (py::ssize_t k = 0; k < n; ++k) {
+            const int j1 = joint1.data()[k], j2 = joint2.data()[k];
+            if (usable.data()[k] && (j1 <= 0 || j1 >= kin.njoints() || j2 >= kin.njoints()))
+              throw std::invalid_argument("pair_bounds: joint id out of range");
+          }
+          pair_bounds(kin, static_cast<int>(n), joint1.data(), c1.data(), joint2.data(), c2.data(), r.data(),
+                      box_RT.data(), half.data(), usable.data(), out.data());
+        });
 
   m.def("joint_acceleration_bounds",
         [](const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& q_min,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -209,6 +211,13 @@ class RobotModel:
         self.mass = float(sum(i.mass for i in model.inertias))
 
     # ----------------------------------------------------------------------------------------- names
+    @functools.cached_property
+    def compiled_kinematics(self) -> bool:
+        """True when the compiled tree kinematics covers the model's joints (:mod:`mcret.robots.tree`)."""
+        from mcret.robots.tree import compiled_kinematics_covers
+
+        return compiled_kinematics_covers(self.model)
+
     def joint_index(self, name: str) -> int:
         """Index of an actuated joint in u (and in q[7:], v[6:])."""
         try:

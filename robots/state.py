@@ -49,6 +49,7 @@ class RobotState:
         self._M: np.ndarray | None = None
         self._nle: np.ndarray | None = None
         self._data_fresh = False
+        self._placements_fresh = False
         self._lower = np.tri(robot.nv, k=-1, dtype=bool)  # strictly lower triangle
         self.update(self.q, self.v)
 
@@ -62,11 +63,18 @@ class RobotState:
         self._nle = None
         if self.kinematics is not None:
             self.kinematics.update(self.q, self.v)
-            self._data_fresh = False
+            self._data_fresh = self._placements_fresh = False
         else:
             pin.computeAllTerms(self.model, self._data, self.q, self.v)  # also fills data.a with q̈ = 0
             pin.updateFramePlacements(self.model, self._data)
             self._data_fresh = True
+
+    def placement_data(self) -> pin.Data:
+        """Pinocchio's data with at least the joint placements of q up to date (for geometry placements)."""
+        if not (self._data_fresh or self._placements_fresh):
+            pin.forwardKinematics(self.model, self._data, self.q)
+            self._placements_fresh = True
+        return self._data
 
     @property
     def data(self) -> pin.Data:

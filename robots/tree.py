@@ -25,6 +25,12 @@ def _axis(joint: pin.JointModel) -> tuple[float, float, float] | None:
     return None
 
 
+def compiled_kinematics_covers(model: pin.Model) -> bool:
+    """True when every joint of ``model`` is one the compiled kinematics covers."""
+    return all((model.joints[i].shortname() == "JointModelFreeFlyer" and model.parents[i] == 0)
+               or _axis(model.joints[i]) is not None for i in range(1, model.njoints))
+
+
 def native_kinematics(model: pin.Model) -> _native.Kinematics | None:
     """The compiled kinematics of ``model``, or None when it has a joint the kernel does not cover."""
     nj = model.njoints

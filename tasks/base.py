@@ -9,6 +9,7 @@ desired acceleration of the paper's eq. (9)/(10)::
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import ClassVar
 
 import numpy as np
 
@@ -28,37 +29,114 @@ class Task(ABC):
         max_error: the error's norm is clipped to this in the feedback K e (None: no clipping), so that
             a reference out of reach asks for a bounded acceleration instead of one that grows with the
             distance (and pulls the whole robot after the link).
+
+    The numbers that change while a task runs live in one parameter block, ``params`` (float64):
+    ``[w, max_error (inf: none), K (dim), D (dim), ω (dim), τ̇_ref (dim), τ̈_ref (dim), target..., extra...]``.
+    The attributes are views into it, and the compiled task cost (:mod:`mcret._native`) reads it in place,
+    so a task of a kind the kernel knows (``kind`` not None) costs no Python work per tick.
     """
+
+    kind: ClassVar[int | None] = None  # the compiled kernel's task kind (native/tasks.hpp), None: Python only
+    extra_size: ClassVar[int] = 0  # entries after the target in the parameter block
 
     def __init__(self, name: str, dim: int, *, stiffness: float | np.ndarray = 1.0,
                  damping: float | np.ndarray | None = None, weight: float = 1.0,
-                 dim_weights: np.ndarray | list[float] | None = None, max_error: float | None = None) -> None:
+                 dim_weights: np.ndarray | list[float] | None = None, max_error: float | None = None,
+                 target_size: int = 0) -> None:
         self.name = name
-        self.max_error = max_error
         self.dim = dim
-        self.weight = float(weight)
-        self.dim_weights = np.ones(dim) if dim_weights is None else np.asarray(dim_weights, dtype=float)
-        if self.dim_weights.shape != (dim,) or (self.dim_weights < 0).any():
+        self.params = np.zeros(2 + 5 * dim + target_size + self.extra_size)
+        views = [self.params[2 + i * dim:2 + (i + 1) * dim] for i in range(5)]
+        self._K, self._D, self._omega, self._ref_v, self._ref_a = views
+        self._target_block = self.params[2 + 5 * dim:2 + 5 * dim + target_size]
+        self._extra_block = self.params[2 + 5 * dim + target_size:]
+        self.max_error = max_error
+        self.weight = weight
+        omega = np.ones(dim) if dim_weights is None else np.asarray(dim_weights, dtype=float)
+        if omega.shape != (dim,) or (omega < 0).any():
             raise ValueError(f"task {name}: dim_weights must be {dim} non-negative numbers")
+        self._omega[:] = omega
         self.set_gains(stiffness, damping)
-        self.ref_velocity = np.zeros(dim)
-        self.ref_acceleration = np.zeros(dim)
+
+    # ------------------------------------------------------------------ the parameter block's views
+    @property
+    def weight(self) -> float:
+        """w, the task's weight in the cost."""
+        return float(self.params[0])
+
+    @weight.setter
+    def weight(self, value: float) -> None:
+        self.params[0] = float(value)
+
+    @property
+    def max_error(self) -> float | None:
+        """The error norm the feedback is clipped to, or None."""
+        value = float(self.params[1])
+        return None if value == np.inf else value
+
+    @max_error.setter
+    def max_error(self, value: float | None) -> None:
+        self.params[1] = np.inf if value is None else float(value)
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """K [1/s²], one per dimension."""
+        return self._K
+
+    @stiffness.setter
+    def stiffness(self, value: float | np.ndarray) -> None:
+        self._K[:] = value
+
+    @property
+    def damping(self) -> np.ndarray:
+        """D [1/s], one per dimension."""
+        return self._D
+
+    @damping.setter
+    def damping(self, value: float | np.ndarray) -> None:
+        self._D[:] = value
+
+    @property
+    def dim_weights(self) -> np.ndarray:
+        """ω, the per-dimension weights."""
+        return self._omega
+
+    @dim_weights.setter
+    def dim_weights(self, value: np.ndarray | list[float]) -> None:
+        self._omega[:] = value
+
+    @property
+    def ref_velocity(self) -> np.ndarray:
+        """τ̇_ref, the feed-forward velocity."""
+        return self._ref_v
+
+    @ref_velocity.setter
+    def ref_velocity(self, value: np.ndarray) -> None:
+        self._ref_v[:] = value
+
+    @property
+    def ref_acceleration(self) -> np.ndarray:
+        """τ̈_ref, the feed-forward acceleration."""
+        return self._ref_a
+
+    @ref_acceleration.setter
+    def ref_acceleration(self, value: np.ndarray) -> None:
+        self._ref_a[:] = value
 
     def set_gains(self, stiffness: float | np.ndarray, damping: float | np.ndarray | None = None) -> None:
         """Set K [1/s²] and D [1/s] (D defaults to 2√K)."""
-        K = np.broadcast_to(np.asarray(stiffness, dtype=float), (self.dim,)).copy()
+        K = np.broadcast_to(np.asarray(stiffness, dtype=float), (self.dim,))
         if (K < 0).any():
             raise ValueError(f"task {self.name}: stiffness must be >= 0")
-        self.stiffness = K
-        self.damping = 2.0 * np.sqrt(K) if damping is None else np.broadcast_to(
-            np.asarray(damping, dtype=float), (self.dim,)).copy()
+        self._K[:] = K
+        self._D[:] = 2.0 * np.sqrt(K) if damping is None else np.broadcast_to(np.asarray(damping, dtype=float),
+                                                                              (self.dim,))
 
     def set_reference_derivatives(self, velocity: np.ndarray | None = None,
                                   acceleration: np.ndarray | None = None) -> None:
         """Feed-forward τ̇_ref and τ̈_ref of eq. (9); zero for a fixed target (10)."""
-        self.ref_velocity = np.zeros(self.dim) if velocity is None else np.asarray(velocity, dtype=float)
-        self.ref_acceleration = (np.zeros(self.dim) if acceleration is None
-                                 else np.asarray(acceleration, dtype=float))
+        self._ref_v[:] = 0.0 if velocity is None else velocity
+        self._ref_a[:] = 0.0 if acceleration is None else acceleration
 
     # ----------------------------------------------------------------------------- the contract
     @abstractmethod

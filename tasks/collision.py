@@ -28,6 +28,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from mcret import _native
 from mcret.errors import InputError, UnknownNameError
 from mcret.robots.model import RobotModel
 from mcret.robots.module import CollisionPairSpec
@@ -137,6 +138,7 @@ class CollisionAvoidance:
         self._distances = np.zeros(len(self.pairs))
         self._results: list = []
         self._readings: dict[int, PairReading] = {}
+        self.robot_has_compiled_kinematics = robot.compiled_kinematics
         self._broad_phase_setup()
 
     # ------------------------------------------------------------------------------ broad phase
@@ -187,11 +189,22 @@ class CollisionAvoidance:
         self._bp_hull_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 >= 0))
         self._bp_box_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 < 0))
         self._bp_active = np.ones(P, dtype=bool)
-        self.broad_phase = P >= BROAD_PHASE_MIN_PAIRS  # worth its fixed cost only with many pairs
+        # worth its fixed cost in numpy only with many pairs; the compiled bound costs ~10 ns a pair
+        self.broad_phase = P >= BROAD_PHASE_MIN_PAIRS or self.robot_has_compiled_kinematics
+        self._bp_c1_flat = np.ascontiguousarray(self._bp_c1)
+        self._bp_c2_flat = np.ascontiguousarray(self._bp_c2)
+        self._bp_j1 = self._bp_joint1.astype(np.int32)
+        self._bp_j2 = self._bp_joint2.astype(np.int32)
+        self._bp_out = np.empty(P)
         self.broad_phase_skipped = 0  # pair evaluations skipped by the broad phase, over the run
 
     def lower_bounds(self, state: RobotState) -> np.ndarray:
         """A lower bound [m] of every pair's distance from bounding spheres (−inf where none is known)."""
+        if state.kinematics is not None:
+            out = np.empty(len(self.pairs))
+            _native.pair_bounds(state.kinematics, self._bp_j1, self._bp_c1_flat, self._bp_j2, self._bp_c2_flat,
+                                self._bp_r, self._bp_box_RT, self._bp_half, self._bp_usable, out)
+            return out
         out = np.full(len(self.pairs), -np.inf)
         if not self._bp_joints:
             return out
@@ -217,24 +230,33 @@ class CollisionAvoidance:
 
     def update(self, state: RobotState) -> None:
         """Compute every pair's distance at the state's configuration (witness points on demand)."""
-        bounds = self.lower_bounds(state) if self.broad_phase else np.full(len(self.pairs), -np.inf)
-        active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
-        for k in np.flatnonzero(active != self._bp_active):
-            if active[k]:
-                self.gdata.activateCollisionPair(int(k))
-            else:
-                self.gdata.deactivateCollisionPair(int(k))
-        self._bp_active = active
-        self.broad_phase_skipped += int((~active).sum())
-        pin.updateGeometryPlacements(state.model, state.data, self.geom, self.gdata)
-        pin.computeDistances(self.geom, self.gdata)
+        n_pairs = len(self.pairs)
+        if self.broad_phase:
+            bounds = self.lower_bounds(state)
+            active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
+            changed = active != self._bp_active
+            if changed.any():
+                for k in np.flatnonzero(changed).tolist():
+                    if active[k]:
+                        self.gdata.activateCollisionPair(k)
+                    else:
+                        self.gdata.deactivateCollisionPair(k)
+            self._bp_active = active
+            n_active = int(np.count_nonzero(active))
+            self.broad_phase_skipped += n_pairs - n_active
+        else:
+            n_active = n_pairs
+        if n_active:
+            pin.updateGeometryPlacements(state.model, state.placement_data(), self.geom, self.gdata)
+            pin.computeDistances(self.geom, self.gdata)
         self._results = results = self.gdata.distanceResults
-        if active.all():  # one pass over the whole result vector
-            self._distances = np.fromiter(map(_min_distance, results), float, len(self.pairs))
+        if n_active == n_pairs:  # one pass over the whole result vector
+            self._distances = np.fromiter(map(_min_distance, results), float, n_pairs)
         else:  # only the evaluated pairs are read; a skipped pair's distance is its bound (> d_i)
             self._distances = bounds.copy()
-            near = np.flatnonzero(active)
-            self._distances[near] = [results[k].min_distance for k in near.tolist()]
+            if n_active:
+                near = np.flatnonzero(self._bp_active).tolist()
+                self._distances[near] = [results[k].min_distance for k in near]
         self._readings = {}
 
     def reading(self, k: int) -> PairReading:
@@ -274,6 +296,9 @@ class CollisionAvoidance:
         """
         if jid == 0:
             return None, 0.0, 0.0
+        if state.kinematics is not None:
+            row, velocity, drift = state.kinematics.projected_row(jid, p, n)
+            return row, velocity, drift
         r = p - state.data.oMi[jid].translation
         nr = cross(n, r)
         v_o, w, a_o, alpha = state.joint_motion(jid)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import lapack
 
+from mcret import _native
 from mcret.tasks.problem import QPProblem
 
 
@@ -119,8 +120,19 @@ def _range_space(L: _InverseFactor, inv_LS: np.ndarray, Y: np.ndarray, g: np.nda
     return -L.upper(w + Y @ lam), lam
 
 
-def solve_on_active_set(problem: QPProblem, active: ActiveSet, tol: float = 1e-7) -> KKTPoint | None:
-    """The QP's optimum if ``active`` is its active set, else None (see :func:`_solve_on_active_set`)."""
+def solve_on_active_set(problem: QPProblem, active: ActiveSet, tol: float = 1e-7,
+                        compiled: bool = True) -> KKTPoint | None:
+    """The QP's optimum if ``active`` is its active set, else None (see :func:`_solve_on_active_set`).
+
+    ``compiled`` runs the same steps in the compiled kernel (:mod:`mcret._native`; Cholesky factors and
+    triangular solves instead of the explicit inverses used here); False runs this module's numpy form.
+    """
+    if compiled:
+        k = problem.g.size if problem.diagonal_from is None else problem.diagonal_from
+        out = _native.solve_on_active_set(problem.H, problem.g, problem.A, problem.b, problem.C, problem.l,
+                                          problem.u, problem.lb, problem.ub, active.rows_lower, active.rows_upper,
+                                          active.box_lower, active.box_upper, k, tol)
+        return None if out is None else KKTPoint(*out)
     with np.errstate(all="ignore"):  # a singular guess yields inf/NaN, which the checks reject
         return _solve_on_active_set(problem, active, tol)
 

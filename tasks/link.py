@@ -25,10 +25,27 @@ class PositionTask(Task):
     """
 
     def __init__(self, name: str, frame_id: int, *, relative_to: int | None = None, **kw: Any) -> None:
-        super().__init__(name, 3, **kw)
+        super().__init__(name, 3, target_size=3, **kw)
         self.frame_id = frame_id
         self.relative_to = relative_to
-        self.target = np.zeros(3)
+
+    @property
+    def kind(self) -> int:  # type: ignore[override]
+        return 0 if self.relative_to is None else 1
+
+    @property
+    def frames(self) -> tuple[int, int]:
+        """The frames the compiled kernel reads: the frame, and the base frame (or -1)."""
+        return self.frame_id, -1 if self.relative_to is None else self.relative_to
+
+    @property
+    def target(self) -> np.ndarray:
+        """Reference position [m] (world or base coordinates)."""
+        return self._target_block
+
+    @target.setter
+    def target(self, value: np.ndarray) -> None:
+        self._target_block[:] = value
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
                    acceleration: np.ndarray | None = None) -> None:
@@ -88,10 +105,22 @@ class PositionTask(Task):
 class OrientationTask(Task):
     """Orientation of a frame in the world; error e = log₃(R_ref R_ᵀ) [rad], velocities are ω."""
 
+    kind = 2
+
     def __init__(self, name: str, frame_id: int, **kw: Any) -> None:
-        super().__init__(name, 3, **kw)
+        super().__init__(name, 3, target_size=9, **kw)
         self.frame_id = frame_id
+        self.frames = (frame_id, -1)
         self.target = np.eye(3)
+
+    @property
+    def target(self) -> np.ndarray:
+        """Reference rotation matrix (world)."""
+        return self._target_block.reshape(3, 3)
+
+    @target.setter
+    def target(self, value: np.ndarray) -> None:
+        self._target_block.reshape(3, 3)[:] = value
 
     def set_target(self, rotation: np.ndarray, angular_velocity: np.ndarray | None = None,
                    angular_acceleration: np.ndarray | None = None) -> None:
@@ -130,19 +159,25 @@ class ContactNormalTask(Task):
         env_normal: outward normal of the environment surface (world).
     """
 
+    kind = 3
+    extra_size = 9  # m (3), then the tangent basis T (2 × 3)
+
     def __init__(self, name: str, frame_id: int, env_normal: np.ndarray | list[float], **kw: Any) -> None:
         super().__init__(name, 2, **kw)
         self.frame_id = frame_id
+        self.frames = (frame_id, -1)
+        self.m = self._extra_block[:3]
+        self.tangent = self._extra_block[3:].reshape(2, 3)
         self.set_normal(env_normal)
 
     def set_normal(self, env_normal: np.ndarray | list[float]) -> None:
         """Set the environment surface's outward normal (normalised here)."""
         n = np.asarray(env_normal, dtype=float)
-        self.m = -n / np.linalg.norm(n)
+        self.m[:] = -n / np.linalg.norm(n)
         helper = np.eye(3)[int(np.argmin(np.abs(self.m)))]
         t1 = cross(self.m, helper)
         t1 /= np.linalg.norm(t1)
-        self.tangent = np.vstack([t1, cross(self.m, t1)])
+        self.tangent[:] = np.vstack([t1, cross(self.m, t1)])
 
     def value(self, state: RobotState) -> np.ndarray:
         """φ in [−1, 1] (1: the surfaces face each other)."""
@@ -178,10 +213,22 @@ class DirectionTask(Task):
         frame_b: the frame it ends at.
     """
 
+    kind = 4
+
     def __init__(self, name: str, frame_a: int, frame_b: int, **kw: Any) -> None:
-        super().__init__(name, 3, **kw)
+        super().__init__(name, 3, target_size=3, **kw)
         self.frame_a, self.frame_b = frame_a, frame_b
+        self.frames = (frame_a, frame_b)
         self.target = np.array([0.0, 0.0, -1.0])
+
+    @property
+    def target(self) -> np.ndarray:
+        """Reference unit direction (world)."""
+        return self._target_block
+
+    @target.setter
+    def target(self, value: np.ndarray) -> None:
+        self._target_block[:] = value
 
     def set_target(self, direction: np.ndarray, rate: np.ndarray | None = None) -> None:
         """Reference direction (normalised here) and its rate u̇_ref [1/s]."""

@@ -52,6 +52,7 @@ from typing import Literal, TypeVar
 import numpy as np
 from scipy.linalg import lapack
 
+from mcret import _native
 from mcret.robots.model import RobotModel
 from mcret.robots.state import RobotState
 from mcret.tasks.base import Task
@@ -62,6 +63,8 @@ from mcret.tasks.problem import QPProblem, Solution, VariableLayout
 from mcret.tasks.solver import ProxsuiteSolver, QPError, QpsolversSolver, make_solver
 
 Mode = Literal["kinematic", "dynamic"]
+_EMPTY = np.zeros(0)
+_EMPTY_2D = np.zeros((0, 0))
 
 
 @dataclass
@@ -132,6 +135,10 @@ class TaskStack:
         self.rate_regularization = rate_regularization
         self._last_x: np.ndarray | None = None  # the previous tick's solution and its layout (size, contacts)
         self._last_layout: tuple[int, tuple[str, ...]] = (0, ())
+        self.compiled = True  # the compiled task cost for the tasks of a kind it knows (False: Python only)
+        self._tasks_version = 0
+        self._stop: tuple[object, np.ndarray] | None = None
+        self._native_cost: tuple[object, int, _native.TaskCost, list[Task]] | None = None
 
     # ------------------------------------------------------------------------------ configuration
     def set_mode(self, mode: Mode) -> None:
@@ -150,12 +157,15 @@ class TaskStack:
         if task.name in self.tasks:
             raise ValueError(f"the stack already has a task named {task.name!r}")
         self.tasks[task.name] = task
+        self._tasks_version += 1
         return task
 
     def remove_task(self, name: str) -> Task:
         """Remove a task by name and return it."""
         try:
-            return self.tasks.pop(name)
+            task = self.tasks.pop(name)
+            self._tasks_version += 1
+            return task
         except KeyError:
             raise KeyError(f"no task named {name!r}; tasks: {', '.join(self.tasks)}") from None
 
@@ -190,11 +200,45 @@ class TaskStack:
         self.collisions = collisions
 
     # ------------------------------------------------------------------------------------ building
+    def _stop_reserve(self) -> np.ndarray | None:
+        """The robot's limit deceleration, one per actuated joint (None: the one-tick bound)."""
+        stop = self.robot.limit_deceleration
+        if stop is None:
+            return None
+        if self._stop is None or self._stop[0] is not stop:
+            self._stop = (stop, np.ascontiguousarray(np.broadcast_to(np.asarray(stop, dtype=float), (self.robot.na,))))
+        return self._stop[1]
+
+    def _compiled_cost(self, state: RobotState) -> tuple[_native.TaskCost, list[Task]] | None:
+        """The compiled cost of the tasks it knows and the list of the others, rebuilt when the task set or
+        the state changes; None when the state has no compiled kinematics."""
+        kin = state.kinematics
+        if kin is None or not self.compiled:
+            return None
+        cached = self._native_cost
+        if cached is None or cached[0] is not kin or cached[1] != self._tasks_version:
+            cost = _native.TaskCost(kin)
+            known = [t for t in self.tasks.values() if t.kind is not None]
+            cost.set_tasks([(t.kind, t.dim, *t.frames, t.params) for t in known])  # type: ignore[attr-defined]
+            cached = self._native_cost = (kin, self._tasks_version, cost,
+                                          [t for t in self.tasks.values() if t.kind is None])
+        return cached[2], cached[3]
+
     def _task_cost(self, state: RobotState, nv: int) -> tuple[np.ndarray, np.ndarray]:
-        """H = Σ AᵀA, g = −Σ Aᵀr: one product over the stacked rows of the tasks that use the base-class
-        cost, then the tasks with their own accumulation (sparse Jacobians) add in place."""
+        """H = Σ AᵀA, g = −Σ Aᵀr: the compiled cost of the tasks it knows, or one product over the stacked
+        rows of the tasks that use the base-class cost; then the tasks with their own accumulation (sparse
+        Jacobians) add in place."""
+        compiled = self._compiled_cost(state)
+        others: list[Task] = list(self.tasks.values())
+        H0: np.ndarray | None = None
+        if compiled is not None:
+            H0, g0 = np.empty((nv, nv)), np.empty(nv)
+            compiled[0].compute(state.q, state.v, H0, g0)
+            others = compiled[1]
+            if not others:
+                return H0, g0
         rows, rhs, own = [], [], []
-        for task in self.tasks.values():
+        for task in others:
             if type(task).add_to_cost is Task.add_to_cost:
                 A, r = task.least_squares(state)
                 rows.append(A)
@@ -207,23 +251,26 @@ class TaskStack:
             g = -(A.T @ np.concatenate(rhs))
         else:
             H, g = np.zeros((nv, nv)), np.zeros(nv)
+        if H0 is not None:
+            H += H0
+            g += g0
         for task in own:
             task.add_to_cost(state, H, g)
         return H, g
 
     def build(self, state: RobotState) -> QPProblem:
         """Assemble the QP at ``state`` (the caller has run ``state.update``)."""
+        if (self.compiled and state.kinematics is not None
+                and (self.mode == "kinematic" or self.formulation == "reduced")):
+            return self._assemble_compiled(state)
         parts = self._ingredients(state)
         if self.mode == "dynamic" and self.formulation == "nullspace" and parts.Jc.shape[0]:
             return self._assemble_nullspace(parts)
         return self._assemble(parts)
 
-    def _ingredients(self, state: RobotState) -> _Ingredients:
-        """Everything the formulations share: task cost, q̈ bounds, contact rows, J_Cᵀ Λ, damper rows."""
+    def _cost_and_bounds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Task cost (with the q̈ regularisation) and the bounds on q̈ from (6)-(7) and the fixed base."""
         robot, nv, dt = self.robot, self.robot.nv, self.dt
-        dynamic = self.mode == "dynamic"
-        contacts = list(self.contacts.values())
-        self._wrench_maps = {}
         Hqq, gq = self._task_cost(state, nv)
         Hqq.flat[::nv + 1] += self.qdd_regularization
         lb = np.empty(nv)
@@ -232,8 +279,51 @@ class TaskStack:
             lb[:6] = ub[:6] = -state.v[:6] / dt
         else:
             lb[:6], ub[:6] = -np.inf, np.inf
-        lb[6:], ub[6:] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
-                                                   robot.v_max[6:], dt, robot.limit_deceleration)
+        if self.compiled:
+            _native.joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
+                                              robot.v_max[6:], dt, self._stop_reserve(), lb[6:], ub[6:])
+        else:
+            lb[6:], ub[6:] = joint_acceleration_bounds(state.q[7:], state.v[6:], robot.q_min[7:], robot.q_max[7:],
+                                                       robot.v_max[6:], dt, robot.limit_deceleration)
+        return Hqq, gq, lb, ub
+
+    def _collision_rows(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """Rows (8) of the collision pairs: Jd q̈ ≥ d_lower."""
+        if self.collisions is not None and len(self.collisions):
+            self.collisions.update(state)
+            return self.collisions.rows(state, self.dt)
+        return np.zeros((0, self.robot.nv)), np.zeros(0)
+
+    def _assemble_compiled(self, state: RobotState) -> QPProblem:
+        """The ``kinematic`` and ``reduced`` problems assembled by the compiled kernel (same as :meth:`_assemble`)."""
+        robot, nv = self.robot, self.robot.nv
+        dynamic = self.mode == "dynamic"
+        contacts = list(self.contacts.values())
+        Hqq, gq, lbq, ubq = self._cost_and_bounds(state)
+        Jd, d_lower = self._collision_rows(state)
+        layout = self._layout(contacts, nv, 0)
+        n = layout.n if dynamic else nv
+        last = self._last_x
+        last_f = (last[nv:] if dynamic and self.rate_regularization and last is not None
+                  and self._last_layout == (n, tuple(layout.forces)) else _EMPTY)
+        M, N = (state.mass_matrix, state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
+        H, g, A, b, C, lo, up, lb, ub, JtW, W = _native.assemble(
+            state.kinematics, dynamic, Hqq, gq, lbq, ubq,
+            [(c.frame_id, c.W_local, c.force_upper_bound()) for c in contacts], state.v, self.contact_gain,
+            M, N, Jd, d_lower, robot.tau_max if dynamic else _EMPTY, self.force_regularization,
+            self.rate_regularization, last_f)
+        self._wrench_maps = ({name: W[:, sl.start - nv:sl.stop - nv] for name, sl in layout.forces.items()}
+                             if dynamic else {})
+        return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, JtW if dynamic else None,
+                         diagonal_from=nv)
+
+    def _ingredients(self, state: RobotState) -> _Ingredients:
+        """Everything the formulations share: task cost, q̈ bounds, contact rows, J_Cᵀ Λ, damper rows."""
+        nv = self.robot.nv
+        dynamic = self.mode == "dynamic"
+        contacts = list(self.contacts.values())
+        self._wrench_maps = {}
+        Hqq, gq, lb, ub = self._cost_and_bounds(state)
         nc = len(contacts)
         Jc = np.empty((6 * nc, nv))
         bc = np.empty(6 * nc)
@@ -253,11 +343,7 @@ class TaskStack:
         if nc:  # bc = −J̇q̇ − γ J q̇ (the world-aligned frame velocity is J q̇)
             bc *= -1.0
             bc -= self.contact_gain * (Jc @ state.v)
-        if self.collisions is not None and len(self.collisions):
-            self.collisions.update(state)
-            Jd, d_lower = self.collisions.rows(state, dt)
-        else:
-            Jd, d_lower = np.zeros((0, nv)), np.zeros(0)
+        Jd, d_lower = self._collision_rows(state)
         return _Ingredients(state, contacts, Hqq, gq, lb, ub, Jc, bc, JtW, f_ub, Jd, d_lower)
 
     def _layout(self, contacts: list[Contact], first: int, n_torque: int) -> VariableLayout:
