@@ -22,7 +22,7 @@ native = Pybind11Extension(
     include_dirs=[eigen_include()],
     cxx_std=17,
     # -O3 and no -march: the wheel may be cached and reused on another CPU of the same architecture
-    extra_compile_args=["-O3", "-DEIGEN_NO_DEBUG", "-fvisibility=hidden"],
+    extra_compile_args=["-O3", "-g", "-DEIGEN_NO_DEBUG", "-fvisibility=hidden"],
 )
 
 setup(ext_modules=[native], cmdclass={"build_ext": build_ext})

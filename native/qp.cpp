@@ -148,8 +148,21 @@ ActiveSetResult solve_on_active_set(const Eigen::Ref<const RowMat>& H, const Eig
     rs.Y.topRows(k1) = rs.L1.matrixL().solve(E.leftCols(k1).transpose());
     rs.Y.bottomRows(nf - k1) = rs.inv_sqrt_d.asDiagonal() * E.rightCols(nf - k1).transpose();
   }
+  // S = Y₁ᵀY₁ + E₂ diag(1/d) E₂ᵀ: only the rows of E with entries on the diagonal block (the dynamics and
+  // torque rows, not the contact rows) add to the second term
   Eigen::MatrixXd S = Eigen::MatrixXd::Zero(m, m);
-  S.selfadjointView<Eigen::Lower>().rankUpdate(rs.Y.transpose());
+  S.selfadjointView<Eigen::Lower>().rankUpdate(rs.Y.topRows(k1).transpose());
+  std::vector<int> tail_rows;
+  for (int r = 0; r < m; ++r)
+    if (nf > k1 && E.row(r).tail(nf - k1).cwiseAbs().maxCoeff() > 0.0) tail_rows.push_back(r);
+  if (!tail_rows.empty()) {
+    const int t = static_cast<int>(tail_rows.size());
+    Eigen::MatrixXd Yt(nf - k1, t);
+    for (int j = 0; j < t; ++j) Yt.col(j) = rs.Y.col(tail_rows[j]).tail(nf - k1);
+    const Eigen::MatrixXd St = Yt.transpose() * Yt;
+    for (int a = 0; a < t; ++a)
+      for (int c = 0; c <= a; ++c) S(tail_rows[a], tail_rows[c]) += St(a, c);
+  }
   rs.LS.compute(S);
   if (m && rs.LS.info() != Eigen::Success) return out;
   Vec x_f, lam;
