@@ -51,19 +51,43 @@ def _bench(args: argparse.Namespace) -> int:
             print(f"mcret bench: unknown problem(s) {', '.join(unknown)}; choose from "
                   f"{', '.join(qp.PROBLEMS)}", file=sys.stderr)
             return EXIT_BAD_INPUT
-    results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only)
+    peers: list[dict[str, object]] = []
+    if args.peers:
+        from mcret.benchmarks.peers import run_peers
+
+        try:
+            peers = run_peers(args.peers, args.ticks)
+        except (OSError, ValueError) as exc:
+            print(f"mcret bench: --peers {args.peers}: {exc}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+    results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
+                     with_scaling=args.scaling)
+    if peers:
+        from mcret.benchmarks.peers import ratios
+
+        results["peers"] = peers
+        results["ratios"] = ratios(results, peers)
     if args.json:
         print(json.dumps(results, indent=2))
-    else:
-        for name in [n for n in results if isinstance(results[n], dict)]:
-            r = results.get(name)
-            if isinstance(r, dict):
-                parts = r["parts"]
-                solves = r["solves"]
-                print(f"{name:32s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
-                      f"max {r['max_ms']:.3f} ms  (update {parts['update']['median_ms']:.3f}, "
-                      f"build {parts['build']['median_ms']:.3f}, solve {parts['solve']['median_ms']:.3f}; "
-                      f"{solves['active_set_shortcut']} shortcut / {solves['solver']} solver)")
+        return EXIT_OK
+    for name in [n for n in results if isinstance(results[n], dict) and "parts" in results[n]]:
+        r = results[name]
+        assert isinstance(r, dict)
+        parts = r["parts"]
+        solves = r["solves"]
+        print(f"{name:32s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
+              f"max {r['max_ms']:.3f} ms  (update {parts['update']['median_ms']:.3f}, "
+              f"build {parts['build']['median_ms']:.3f}, solve {parts['solve']['median_ms']:.3f}; "
+              f"{solves['active_set_shortcut']} shortcut / {solves['solver']} solver)")
+    scaled = results.get("scaling")
+    if isinstance(scaled, dict):
+        for axis, label in (("contacts", "contacts"), ("pairs", "collision pairs")):
+            row = ", ".join(f"{k}: {v['median_ms']:.3f} ms" for k, v in scaled[axis].items())
+            print(f"scaling with {label:16s} {row}")
+    for peer in peers:
+        print(f"peer {peer['peer']} {peer['solver']}: median {peer['median_ms']:.3f} ms, p99 {peer['p99_ms']:.3f} ms")
+    for line in results.get("ratios", []):
+        print(f"ratio {line['problem']} / {line['peer']}: {line['ratio']:.2f}x (goal <= {line['goal']:.1f}x)")
     return EXIT_OK
 
 
@@ -85,6 +109,11 @@ def _run(args: argparse.Namespace) -> int:
     if tick:
         print(f"  control time {s['control_time_s']:.2f} s in {s['wall_time_s']:.2f} s wall: real-time factor "
               f"{s['real_time_factor']:.2f}x; tick median {tick['median_ms']:.2f} ms, p99 {tick['p99_ms']:.2f} ms")
+    over = s.get("metrics", {}).get("controller_overhead")
+    if over:
+        print(f"  simulator step median {over['sim_step_median_ms']:.2f} ms; controller overhead (tick + log − step) "
+              f"median {over['overhead_median_ms']:.2f} ms, p99 {over['overhead_p99_ms']:.2f} ms "
+              f"= {over['ratio']:.2f}× the simulator step")
     from mcret.app.metrics import metrics_table
 
     table = metrics_table(s.get("metrics", {}))
@@ -328,6 +357,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=2000, help="timed ticks per problem (default 2000)")
     bench.add_argument("--warmup", type=int, default=100, help="untimed ticks first (default 100)")
     bench.add_argument("--only", default="", help="comma-separated problems to run")
+    bench.add_argument("--scaling", action="store_true", help="qp: also time the dynamic tick against the number of "
+                       "contacts (2, 4, 6) and of collision pairs (0, 10, 40, 100)")
+    bench.add_argument("--peers", metavar="SCRIPT", help="qp: run the peer baselines script first (its JSON lines, "
+                       "e.g. ../shared/peers/run.sh) and report mcret's ratios to them")
     bench.add_argument("--robot", default="jvrc1", help="qp: the robot module (a shipped name such as g1, or a YAML "
                        "file; default jvrc1)")
     bench.set_defaults(func=_bench)

@@ -156,12 +156,33 @@ def compute_metrics(log: dict[str, np.ndarray], link_names: list[str], dt: float
         if key in log:
             timing[key.removesuffix("_time")] = timing_stats(log[key])
     out["timings"] = timing
+    if "sim_step_time" in log and "on_lifter" in log:
+        out["controller_overhead"] = controller_overhead(log)
     out["qp_relaxed_ticks"] = int(np.sum(log["relaxed"])) if "relaxed" in log else 0
     control = T * dt
     out["control_time_s"] = control
     if wall_time:
         out["real_time_factor"] = control / wall_time
     return out
+
+
+def controller_overhead(log: dict[str, np.ndarray]) -> dict[str, float] | None:
+    """What the controller costs beside the simulator, over the ticks the simulator stepped (off the lifter):
+    the tick (read, update, state machine, QP, write, checks) plus its logging, less the physics steps.
+
+    Returns:
+        medians [ms] of the simulator step and of the overhead, the overhead's p99, and their ratio; None if
+        the simulator never stepped (the kinematic backend, a run that ended on the lifter).
+    """
+    stepping = (log["on_lifter"] == 0) & (log["sim_step_time"] > 0)
+    if not stepping.any():
+        return None
+    step = log["sim_step_time"][stepping]
+    overhead = log["tick_time"][stepping] + log.get("log_time", np.zeros_like(log["tick_time"]))[stepping] - step
+    step_ms, over_ms = float(np.median(step)) * 1e3, float(np.median(overhead)) * 1e3
+    return {"sim_step_median_ms": step_ms, "overhead_median_ms": over_ms,
+            "overhead_p99_ms": float(np.percentile(overhead, 99)) * 1e3, "ratio": over_ms / step_ms,
+            "ticks": int(stepping.sum())}
 
 
 def segment_fidelity(log: dict[str, np.ndarray], segment_names: list[str]) -> dict[str, dict[str, float]]:

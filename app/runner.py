@@ -33,7 +33,7 @@ from mcret.errors import EXIT_OK, EXIT_RUN_FAILED, RunFailed
 from mcret.motion.segments import segment_error_deg
 from mcret.robots.model import RobotModel
 from mcret.robots.spatial import tilt_deg
-from mcret.robots.state import integrate
+from mcret.robots.state import RobotState, integrate
 from mcret.scenario.loader import LoadedScenario
 from mcret.states.base import LOWER
 from mcret.states.segments import BlendedSegments
@@ -131,7 +131,8 @@ class Runner:
         self.folder = _run_folder(loaded, options)
         self.log = RunLog(list(self.ctx.links), self.machine.spec.names, [seg.name for seg in self.ctx.segments])
         self.failure = loaded.scenario.failure
-        self.timing: dict[str, list[float]] = {"update": [], "build": [], "solve": [], "backend": [], "tick": []}
+        self.timing: dict[str, list[float]] = {"update": [], "build": [], "solve": [], "backend": [], "tick": [],
+                                               "sim_step": [], "log": []}
         self.q_cmd = self.ctx.state.q.copy()
         self.v_cmd = np.zeros(robot.nv)
         self.min_self_distance = math.inf
@@ -320,6 +321,8 @@ class Runner:
             finally:
                 if self.live is not None:
                     self.live.close()
+                if self.live is None:
+                    self._add_segment_errors()
                 self.log.save(folder / "log.npz")
                 summary = self._summary(result, reason, wall)
                 write_json(folder / "summary.json", summary)  # first without the metrics: nothing is lost
@@ -397,8 +400,11 @@ class Runner:
             self.timing["build"].append(sol.build_time)
             self.timing["solve"].append(sol.solve_time)
             self.timing["backend"].append(t3 - t2)
+            self.timing["sim_step"].append(0.0 if ctx.on_lifter else float(getattr(backend, "step_time", np.nan)))
             self.timing["tick"].append(time.perf_counter() - t0)
+            t4 = time.perf_counter()
             self._log(sol, measured, state_index[machine.state])
+            self.timing["log"].append(time.perf_counter() - t4)
             if machine.finished and not machine.failed:
                 return "success", None
             if machine.failed:
@@ -452,12 +458,44 @@ class Runner:
             qp_normal_force=forces, sim_normal_force=sim_forces,
             build_time=sol.build_time, solve_time=sol.solve_time, iterations=sol.iterations,
             relaxed=int(sol.relaxed), update_time=self.timing["update"][-1], backend_time=self.timing["backend"][-1],
-            tick_time=self.timing["tick"][-1], on_lifter=int(ctx.on_lifter), self_distance=self.self_distance,
+            tick_time=self.timing["tick"][-1], sim_step_time=self.timing["sim_step"][-1],
+            log_time=self.timing["log"][-1] if self.timing["log"] else 0.0, on_lifter=int(ctx.on_lifter),
+            self_distance=self.self_distance,
             tracking=np.array([n in getattr(self.machine.current, "trackers", {}) for n in names]),
-            **self._segment_columns(),
+            **(self._segment_columns() if self.live is not None else {"segment_active": self._segments_active()}),
             **(self.live.log_columns() if self.live is not None else {}),
         )
 
+
+    def _segments_active(self) -> np.ndarray:
+        """Whether each whole-body segment's task is in the stack."""
+        tasks = self.ctx.stack.tasks
+        return np.array([f"whole_body/{seg.name}" in tasks for seg in self.ctx.segments], dtype=bool)
+
+    def _add_segment_errors(self) -> None:
+        """The ``segment_error_deg`` column of a recorded motion, computed after the run from the logged q and
+        reference time of every tick (the same figures as :meth:`_segment_columns` per tick, off the control
+        loop). NaN on the lifter and where the computation fails."""
+        ctx, cols = self.ctx, self.log.columns
+        n, segments = len(self.log), ctx.segments
+        errors = np.full((n, len(segments)), np.nan)
+        source = ctx.segment_references
+        human = source.inner if isinstance(source, BlendedSegments) else source
+        if human is not None and segments and n:
+            state = RobotState(self.robot)
+            zero = np.zeros(self.robot.nv)
+            try:
+                for i, (q, t, lifted) in enumerate(zip(cols["q"], cols["t"], cols["on_lifter"], strict=True)):
+                    if lifted:
+                        continue
+                    state.update(np.asarray(q), zero)
+                    for j, seg in enumerate(segments):
+                        ref = human.sample(seg.name, float(t))[0]
+                        errors[i, j] = segment_error_deg(seg.kind, seg.value(state), ref)
+            except Exception as exc:  # the log is still written; the segment figures are then missing
+                print(f"mcret: whole-body segment errors not computed: {exc}", file=sys.stderr)
+                errors[:] = np.nan
+        cols["segment_error_deg"] = list(errors)
 
     def _segment_columns(self) -> dict[str, np.ndarray]:
         """Whole-body tracking: each segment's angle [deg] from the person's (unblended) reference, and whether

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -85,6 +86,7 @@ class PybulletBackend:
         """Start the simulator, load the robot (mass-fixed URDF) and the scene."""
         p = self.p
         self.robot, self.dt = robot, dt
+        self.step_time = 0.0  # wall time of the last write's physics steps [s]
         self.substeps = round(dt / self.physics_dt)
         with _quiet_c_output():
             self.client = p.connect(p.GUI if self.gui else p.DIRECT)
@@ -173,14 +175,18 @@ class PybulletBackend:
         return out
 
     def write(self, command: Command) -> None:
-        """Apply the command over the control period (``substeps`` physics steps)."""
+        """Apply the command over the control period (``substeps`` physics steps); ``step_time`` is the wall
+        time [s] spent in the physics steps themselves (``stepSimulation``)."""
         p, cid = self.p, self.client
+        self.step_time = 0.0
         if self.control == "position":
             p.setJointMotorControlArray(self.body, self.idx, p.POSITION_CONTROL, targetPositions=list(command.q[7:]),
                                         targetVelocities=list(command.v[6:]), forces=list(self.robot.tau_max),
                                         physicsClientId=cid)
             for _ in range(self.substeps):
+                t0 = time.perf_counter()
                 p.stepSimulation(physicsClientId=cid)
+                self.step_time += time.perf_counter() - t0
         else:
             if command.tau is None:
                 raise ValueError("torque control needs the QP's torques (dynamic mode)")
@@ -194,7 +200,9 @@ class PybulletBackend:
                     tau = tau + self.kp * (command.q[7:] - q) + self.kd * (command.v[6:] - v)
                 p.setJointMotorControlArray(self.body, self.idx, p.TORQUE_CONTROL,
                                             forces=list(np.clip(tau, -tau_max, tau_max)), physicsClientId=cid)
+                t0 = time.perf_counter()
                 p.stepSimulation(physicsClientId=cid)
+                self.step_time += time.perf_counter() - t0
         self.time += self.dt
 
     def hold(self, q: np.ndarray, v: np.ndarray) -> None:

@@ -24,6 +24,8 @@ import numpy as np
 
 from mcret.benchmarks.timing import timing_stats
 from mcret.robots import RobotModel, RobotState, load_robot
+from mcret.robots.model import Surface
+from mcret.robots.module import CollisionPairSpec
 from mcret.robots.state import integrate
 from mcret.tasks import (
     CollisionAvoidance,
@@ -204,12 +206,75 @@ def dynamic_4_contacts(robot: RobotModel, ticks: int, warmup: int,
     return _run(robot, stack, state, ticks, warmup, sway, hot_start)
 
 
+def _knee_surfaces(robot: RobotModel) -> list[Surface]:
+    """Two more contact surfaces for the 6-contact problem: 6 × 6 cm squares on the knee links' frames."""
+    out = []
+    half = 0.03
+    corners = np.array([[half, half, 0.0], [half, -half, 0.0], [-half, -half, 0.0], [-half, half, 0.0]])
+    for body in robot.collision_body_names:
+        if "KNEE" in body.upper():
+            frame = body.removesuffix("_S") if robot.model.existFrame(body.removesuffix("_S")) else body
+            out.append(Surface(f"{frame}_contact", frame, robot.model.getFrameId(frame), (0.06, 0.06), corners))
+    return out[:2]
+
+
+def far_pairs(robot: RobotModel, count: int) -> list[CollisionPairSpec]:
+    """The module's self-collision pairs, then more robot body pairs, farthest apart at the reference posture
+    first (not on the same or adjacent joints), up to ``count`` pairs in all: the broad phase's workload."""
+    pairs = list(robot.module.self_collisions)[:count]
+    taken = {frozenset((p.body1, p.body2)) for p in pairs}
+    state = RobotState(robot)
+    geoms = {g.name: g for g in robot.collision_model.geometryObjects}
+    data = state.placement_data()
+    centre = {n: (data.oMi[g.parentJoint] * g.placement).translation for n, g in geoms.items()}
+    parents = robot.model.parents
+    candidates = []
+    names = sorted(geoms)
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            ja, jb = geoms[a].parentJoint, geoms[b].parentJoint
+            if frozenset((a, b)) in taken or ja == jb or parents[ja] == jb or parents[jb] == ja:
+                continue
+            candidates.append((float(np.linalg.norm(centre[a] - centre[b])), a, b))
+    candidates.sort(reverse=True)
+    template = robot.module.self_collisions[0]
+    for _, a, b in candidates[:max(0, count - len(pairs))]:
+        pairs.append(template.model_copy(update={"body1": a, "body2": b}))
+    return pairs
+
+
+def scaling(robot: RobotModel, ticks: int, warmup: int) -> dict[str, object]:
+    """How the dynamic tick grows with the number of contacts (2, 4, 6; the module's pairs) and of collision
+    pairs (0, 10, 40, 100 on the 4-contact stance; most of the added pairs far apart)."""
+    out: dict[str, object] = {"contacts": {}, "pairs": {}}
+    table = hands_on_table_state(robot)
+    knees = _knee_surfaces(robot)
+    sets = {2: list(FEET.values()), 4: [*FEET.values(), *HANDS.values()]}
+    for n, surfaces in sets.items():
+        stack = _dynamic_stack(robot, table, surfaces)
+        out["contacts"][n] = _run(robot, stack, table, ticks, warmup, lambda t: None, True).summary()  # type: ignore[index]
+    if len(knees) == 2:
+        stack = _dynamic_stack(robot, table, sets[4])
+        for surface in knees:
+            stack.add_contact(Contact(surface.name, surface))
+        out["contacts"][6] = _run(robot, stack, table, ticks, warmup, lambda t: None, True).summary()  # type: ignore[index]
+    for count in (0, 10, 40, 100):
+        stack = _dynamic_stack(robot, table, sets[4])
+        stack.set_collisions(CollisionAvoidance(robot, far_pairs(robot, count)) if count else None)
+        summary = _run(robot, stack, table, ticks, warmup, lambda t: None, True).summary()
+        if count:
+            assert stack.collisions is not None
+            summary["broad_phase_skipped_per_tick"] = stack.collisions.broad_phase_skipped / (ticks + warmup)
+        out["pairs"][count] = summary  # type: ignore[index]
+    return out
+
+
 PROBLEMS: dict[str, Callable[..., Timings]] = {"kinematic": kinematic, "dynamic_2_contacts": dynamic_2_contacts,
             "dynamic_4_contacts": dynamic_4_contacts}
 
 
 def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
-        only: list[str] | None = None) -> dict[str, object]:
+        only: list[str] | None = None, with_scaling: bool = False) -> dict[str, object]:
     """Run the benchmark problems and return their timing summaries (milliseconds).
 
     Each problem runs as the controller runs by default (``reduced`` formulation, active-set shortcut);
@@ -228,4 +293,6 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         results[f"{name}/proxsuite_only"] = fn(robot, ticks, warmup, hot_start=False).summary()
         if name.startswith("dynamic"):
             results[f"{name}/nullspace"] = fn(robot, ticks, warmup, "nullspace").summary()
+    if with_scaling:
+        results["scaling"] = scaling(robot, ticks, warmup)
     return results

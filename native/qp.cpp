@@ -51,6 +51,8 @@ namespace {
 // Factor of H_f = blockdiag(H1, diag(d)) and of the Schur complement S = E H_f⁻¹ Eᵀ = Yᵀ Y.
 struct RangeSpace {
   Eigen::LLT<Eigen::MatrixXd> L1, LS;
+  Eigen::LDLT<Eigen::MatrixXd> LD;  // S when it is (nearly) singular
+  bool weak = false;
   Vec inv_sqrt_d;
   Eigen::MatrixXd Y;  // L⁻¹ Eᵀ
   int k1 = 0;
@@ -70,7 +72,8 @@ struct RangeSpace {
   // (x, λ) of min ½xᵀH_f x + gᵀx s.t. E x = e
   void solve(const Vec& g, const Vec& e, Vec& x, Vec& lam) const {
     const Vec w = lower(g);
-    lam = -LS.solve(e + Y.transpose() * w);
+    const Vec rhs = e + Y.transpose() * w;
+    lam = weak ? Vec(-LD.solve(rhs)) : Vec(-LS.solve(rhs));
     x = -upper(w + Y * lam);
   }
 };
@@ -164,7 +167,18 @@ ActiveSetResult solve_on_active_set(const Eigen::Ref<const RowMat>& H, const Eig
       for (int c = 0; c <= a; ++c) S(tail_rows[a], tail_rows[c]) += St(a, c);
   }
   rs.LS.compute(S);
-  if (m && rs.LS.info() != Eigen::Success) return out;
+  if (m) {
+    // redundant contacts (two on one limb) make active rows dependent and S singular: x is still unique, and
+    // the pivoted LDLᵀ of S (zero pivots dropped) gives a λ for the consistent system; the checks below accept
+    // the result only if it satisfies every constraint
+    const double scale = std::max(1.0, S.diagonal().maxCoeff());
+    rs.weak = rs.LS.info() != Eigen::Success ||
+              rs.LS.matrixLLT().diagonal().cwiseAbs2().minCoeff() < 1e-10 * scale;
+    if (rs.weak) {
+      rs.LD.compute(S);
+      if (rs.LD.info() != Eigen::Success) return out;
+    }
+  }
   Vec x_f, lam;
   rs.solve(g_f, e, x_f, lam);
   // one step of iterative refinement, when the residuals are not negligible already

@@ -95,7 +95,7 @@ class RobotState:
         if pose is None:
             k = self.kinematics
             pose = self._cache[key] = pin.SE3(k.frame_rot[fid].reshape(3, 3), k.frame_pos[fid])
-        return pose  # type: ignore[return-value]
+        return pose
 
     def frame_position(self, fid: int) -> np.ndarray:
         """World position of a frame origin [m]."""

@@ -21,7 +21,7 @@ def _axis(joint: pin.JointModel) -> tuple[float, float, float] | None:
         return _AXES[name]
     if name == "JointModelRevoluteUnaligned":
         axis = np.asarray(joint.extract().axis, dtype=float)
-        return tuple(axis / np.linalg.norm(axis))  # type: ignore[return-value]
+        return tuple(axis / np.linalg.norm(axis))
     return None
 
 

@@ -30,7 +30,7 @@ class PositionTask(Task):
         self.relative_to = relative_to
 
     @property
-    def kind(self) -> int:  # type: ignore[override]
+    def kind(self) -> int:
         return 0 if self.relative_to is None else 1
 
     @property

@@ -219,7 +219,7 @@ class TaskStack:
         if cached is None or cached[0] is not kin or cached[1] != self._tasks_version:
             cost = _native.TaskCost(kin)
             known = [t for t in self.tasks.values() if t.kind is not None]
-            cost.set_tasks([(t.kind, t.dim, *t.frames, t.params) for t in known])  # type: ignore[attr-defined]
+            cost.set_tasks([(t.kind, t.dim, *t.frames, t.params) for t in known])
             cached = self._native_cost = (kin, self._tasks_version, cost,
                                           [t for t in self.tasks.values() if t.kind is None])
         return cached[2], cached[3]
