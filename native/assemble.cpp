@@ -64,10 +64,12 @@ Assembled assemble(const Kinematics& kin, bool dynamic, const Eigen::Ref<const R
       out.H.diagonal().tail(nf).array() += rate_reg;
       out.g.tail(nf) -= rate_reg * last_f;
     }
-    out.A.topLeftCorner(6, nv) = M.topRows(6);
+    // M holds its upper triangle (as Pinocchio's crba leaves it): rows read through the symmetric view
+    const RowMat Ms = M.selfadjointView<Eigen::Upper>();
+    out.A.topLeftCorner(6, nv) = Ms.topRows(6);
     out.A.block(0, nv, 6, nf) = -out.JtW.topRows(6);
     out.b.head(6) = -N.head(6);
-    out.C.topLeftCorner(na, nv) = M.bottomRows(na);
+    out.C.topLeftCorner(na, nv) = Ms.bottomRows(na);
     out.C.block(0, nv, na, nf) = -out.JtW.bottomRows(na);
     out.l.head(na) = -tau_max - N.tail(na);
     out.u.head(na) = tau_max - N.tail(na);

@@ -20,7 +20,8 @@ struct Assembled {
 };
 
 // kinematic (dynamic false): x = q̈; dynamic: the torque-eliminated x = (q̈, f).
-// Hqq/gq: task cost; lbq/ubq: bounds on q̈; M, N: mass matrix and nonlinear effects (dynamic only);
+// Hqq/gq: task cost; lbq/ubq: bounds on q̈; M (its upper triangle is read), N: mass matrix and nonlinear
+// effects (dynamic only);
 // Jd/d_lower: collision rows Jd q̈ ≥ d_lower; last_f: previous force coefficients (empty: none).
 Assembled assemble(const Kinematics& kin, bool dynamic, const Eigen::Ref<const RowMat>& Hqq,
                    const Eigen::Ref<const Vec>& gq, const Eigen::Ref<const Vec>& lbq, const Eigen::Ref<const Vec>& ubq,

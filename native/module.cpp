@@ -188,11 +188,13 @@ PYBIND11_MODULE(_native, m) {
            })
       .def("compute",
            [](PyTaskCost& c, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, Eigen::Ref<RowMat> H,
-              Eigen::Ref<Vec> g) {
+              Eigen::Ref<Vec> g, double regularization) {
              const int nv = c.kin->tree().nv;
              if (H.rows() != nv || H.cols() != nv || g.size() != nv) throw std::invalid_argument("H, g size");
              c.cost.compute(q.data(), v.data(), H.data(), g.data());
-           })
+             H.diagonal().array() += regularization;
+           },
+           py::arg("q"), py::arg("v"), py::arg("H"), py::arg("g"), py::arg("regularization") = 0.0)
       .def("rows", [](PyTaskCost& c, int i, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v) {
         if (i < 0 || i >= static_cast<int>(c.refs.size())) throw std::out_of_range("task index");
         const TaskRef& t = c.refs[i];
@@ -225,7 +227,9 @@ PYBIND11_MODULE(_native, m) {
           }
           Assembled a = assemble(kin, dynamic, Hqq, gq, lbq, ubq, blocks, v.data(), contact_gain, M, N, Jd, d_lower,
                                  tau_max, force_reg, rate_reg, last_f);
-          return py::make_tuple(a.H, a.g, a.A, a.b, a.C, a.l, a.u, a.lb, a.ub, a.JtW, a.W);
+          return py::make_tuple(std::move(a.H), std::move(a.g), std::move(a.A), std::move(a.b), std::move(a.C),
+                                std::move(a.l), std::move(a.u), std::move(a.lb), std::move(a.ub), std::move(a.JtW),
+                                std::move(a.W));
         });
 
   m.def("pair_bounds",
@@ -243,6 +247,17 @@ PYBIND11_MODULE(_native, m) {
           }
           pair_bounds(kin, static_cast<int>(n), joint1.data(), c1.data(), joint2.data(), c2.data(), r.data(),
                       box_RT.data(), half.data(), usable.data(), out.data());
+        });
+
+  m.def("torques",
+        [](const Eigen::Ref<const RowMat>& M, const Eigen::Ref<const Vec>& N, const Eigen::Ref<const RowMat>& JtW,
+           const Eigen::Ref<const Vec>& qdd, const Eigen::Ref<const Vec>& f) {
+          const auto nv = qdd.size();
+          if (M.rows() != nv || M.cols() != nv || N.size() != nv || JtW.rows() != nv || JtW.cols() != f.size())
+            throw std::invalid_argument("torques: arrays of inconsistent sizes");
+          // u = (M q̈ + N − Jᵀ W f) on the actuated rows, M from its upper triangle
+          Vec tau = (M.selfadjointView<Eigen::Upper>() * qdd + N - JtW * f).tail(nv - 6);
+          return tau;
         });
 
   m.def("joint_acceleration_bounds",

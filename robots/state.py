@@ -47,6 +47,7 @@ class RobotState:
         self._cache: dict[tuple[str, int], object] = {}
         self._com: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._M: np.ndarray | None = None
+        self._M_upper = False  # data.M holds this tick's upper triangle
         self._nle: np.ndarray | None = None
         self._data_fresh = False
         self._placements_fresh = False
@@ -60,6 +61,7 @@ class RobotState:
         self._cache.clear()
         self._com = None
         self._M = None
+        self._M_upper = False
         self._nle = None
         if self.kinematics is not None:
             self.kinematics.update(self.q, self.v)
@@ -191,13 +193,25 @@ class RobotState:
     def mass_matrix(self) -> np.ndarray:
         """(nv, nv) joint-space inertia matrix M(q), symmetric."""
         if self._M is None:
-            if self.kinematics is not None:
+            if self.kinematics is not None and not self._M_upper:
                 pin.crba(self.model, self._data, self.q)  # the upper triangle
                 self._data_fresh = False  # (its kinematics pass leaves other velocities in data)
             M = self._data.M  # (computeAllTerms fills it too)
             np.copyto(M, M.T, where=self._lower)
             self._M = M
         return self._M
+
+    def mass_matrix_upper(self) -> np.ndarray:
+        """M(q) with its upper triangle filled (the lower one is not to be read): what the compiled kernels take."""
+        if self._M is not None:
+            return self._M
+        if self.kinematics is None:
+            return self.mass_matrix
+        if not self._M_upper:
+            pin.crba(self.model, self._data, self.q)
+            self._data_fresh = False
+            self._M_upper = True
+        return self._data.M
 
     @property
     def nonlinear_effects(self) -> np.ndarray:

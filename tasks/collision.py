@@ -140,6 +140,10 @@ class CollisionAvoidance:
         self._readings: dict[int, PairReading] = {}
         self.robot_has_compiled_kinematics = robot.compiled_kinematics
         self._broad_phase_setup()
+        self._d_i_list = self.d_i.tolist()
+        for k, req in enumerate(self.gdata.collisionRequests):  # the screening query of the broad phase
+            req.security_margin = float(self.d_i[k])
+            req.enable_contact = False
 
     # ------------------------------------------------------------------------------ broad phase
     def _broad_phase_setup(self) -> None:
@@ -229,35 +233,41 @@ class CollisionAvoidance:
         return self.n_rows
 
     def update(self, state: RobotState) -> None:
-        """Compute every pair's distance at the state's configuration (witness points on demand)."""
+        """Compute the pairs' distances at the state's configuration (witness points on demand).
+
+        Without the broad phase every pair's distance is exact. With it, a pair whose sphere bound is beyond
+        its influence distance d_i (+ a margin) is not evaluated and gets its bound; the others are first
+        screened by a collision query with d_i as security margin (GJK stops as soon as it separates the hulls
+        by more than d_i), and only those within d_i get an exact distance. A pair's distance is therefore
+        exact below d_i, where its damper rows need it, and a lower bound of at least d_i elsewhere.
+        """
         n_pairs = len(self.pairs)
-        if self.broad_phase:
-            bounds = self.lower_bounds(state)
-            active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
-            changed = active != self._bp_active
-            if changed.any():
-                for k in np.flatnonzero(changed).tolist():
-                    if active[k]:
-                        self.gdata.activateCollisionPair(k)
-                    else:
-                        self.gdata.deactivateCollisionPair(k)
-            self._bp_active = active
-            n_active = int(np.count_nonzero(active))
-            self.broad_phase_skipped += n_pairs - n_active
-        else:
-            n_active = n_pairs
-        if n_active:
+        if not self.broad_phase:
             pin.updateGeometryPlacements(state.model, state.placement_data(), self.geom, self.gdata)
             pin.computeDistances(self.geom, self.gdata)
-        self._results = results = self.gdata.distanceResults
-        if n_active == n_pairs:  # one pass over the whole result vector
+            self._results = results = self.gdata.distanceResults
             self._distances = np.fromiter(map(_min_distance, results), float, n_pairs)
-        else:  # only the evaluated pairs are read; a skipped pair's distance is its bound (> d_i)
-            self._distances = bounds.copy()
-            if n_active:
-                near = np.flatnonzero(self._bp_active).tolist()
-                self._distances[near] = [results[k].min_distance for k in near]
+            self._readings = {}
+            return
+        bounds = self.lower_bounds(state)
+        active = bounds <= self.d_i + BROAD_PHASE_MARGIN  # far pairs: the bound is their distance this tick
+        near = np.flatnonzero(active).tolist()
+        self.broad_phase_skipped += n_pairs - len(near)
+        self._distances = distances = bounds
+        self._results = {}
         self._readings = {}
+        if not near:
+            return
+        geom, gdata = self.geom, self.gdata
+        pin.updateGeometryPlacements(state.model, state.placement_data(), geom, gdata)
+        d_i = self._d_i_list
+        for k in near:
+            if not pin.computeCollision(geom, gdata, k):  # separated by more than d_i
+                distances[k] = max(distances[k], d_i[k])
+                continue
+            res = pin.computeDistance(geom, gdata, k)
+            self._results[k] = res
+            distances[k] = res.min_distance
 
     def reading(self, k: int) -> PairReading:
         """Distance, witness points and normal of pair k at the last update."""
@@ -362,9 +372,14 @@ class CollisionAvoidance:
         Returns:
             (Jd (n_rows, nv), lower (n_rows,)), one row per pair, 1 + ``box_points`` rows per box pair.
         """
+        near = self.enabled & (self._distances < self.d_i)
+        if not near.any():  # no damper row this tick
+            if self._active.any():
+                self._active[:] = False
+                self.xi_active[:] = self.xi
+            return np.zeros((self.n_rows, state.model.nv)), np.full(self.n_rows, -np.inf)
         Jd = np.zeros((self.n_rows, state.model.nv))
         lower = np.full(self.n_rows, -np.inf)
-        near = self.enabled & (self._distances < self.d_i)
         self._active &= near  # pairs beyond d_i (or disabled) go back to the configured ξ
         self.xi_active[~near] = self.xi[~near]
         for k in np.flatnonzero(near).tolist():

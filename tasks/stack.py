@@ -225,15 +225,15 @@ class TaskStack:
         return cached[2], cached[3]
 
     def _task_cost(self, state: RobotState, nv: int) -> tuple[np.ndarray, np.ndarray]:
-        """H = Σ AᵀA, g = −Σ Aᵀr: the compiled cost of the tasks it knows, or one product over the stacked
-        rows of the tasks that use the base-class cost; then the tasks with their own accumulation (sparse
-        Jacobians) add in place."""
+        """H = Σ AᵀA + ε I, g = −Σ Aᵀr (ε the q̈ regularisation): the compiled cost of the tasks it knows, or
+        one product over the stacked rows of the tasks that use the base-class cost; then the tasks with their
+        own accumulation (sparse Jacobians) add in place."""
         compiled = self._compiled_cost(state)
         others: list[Task] = list(self.tasks.values())
         H0: np.ndarray | None = None
         if compiled is not None:
             H0, g0 = np.empty((nv, nv)), np.empty(nv)
-            compiled[0].compute(state.q, state.v, H0, g0)
+            compiled[0].compute(state.q, state.v, H0, g0, self.qdd_regularization)
             others = compiled[1]
             if not others:
                 return H0, g0
@@ -254,6 +254,8 @@ class TaskStack:
         if H0 is not None:
             H += H0
             g += g0
+        else:
+            H.flat[::nv + 1] += self.qdd_regularization
         for task in own:
             task.add_to_cost(state, H, g)
         return H, g
@@ -271,8 +273,7 @@ class TaskStack:
     def _cost_and_bounds(self, state: RobotState) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Task cost (with the q̈ regularisation) and the bounds on q̈ from (6)-(7) and the fixed base."""
         robot, nv, dt = self.robot, self.robot.nv, self.dt
-        Hqq, gq = self._task_cost(state, nv)
-        Hqq.flat[::nv + 1] += self.qdd_regularization
+        Hqq, gq = self._task_cost(state, nv)  # (with the regularisation)
         lb = np.empty(nv)
         ub = np.empty(nv)
         if self.fixed_base:
@@ -306,7 +307,7 @@ class TaskStack:
         last = self._last_x
         last_f = (last[nv:] if dynamic and self.rate_regularization and last is not None
                   and self._last_layout == (n, tuple(layout.forces)) else _EMPTY)
-        M, N = (state.mass_matrix, state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
+        M, N = (state.mass_matrix_upper(), state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
         H, g, A, b, C, lo, up, lb, ub, JtW, W = _native.assemble(
             state.kinematics, dynamic, Hqq, gq, lbq, ubq,
             [(c.frame_id, c.W_local, c.force_upper_bound()) for c in contacts], state.v, self.contact_gain,
@@ -507,7 +508,10 @@ class TaskStack:
                 tau = x[layout.torque].copy()
             else:
                 assert problem.JtW is not None
-                tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
+                if problem.Z is None and state.kinematics is not None and self.compiled:
+                    tau = _native.torques(state.mass_matrix_upper(), state.nonlinear_effects, problem.JtW, qdd, f)
+                else:
+                    tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
             shift = nv - nacc
             for name, sl in layout.forces.items():
                 forces[name] = x[sl.start - shift:sl.stop - shift].copy()

@@ -26,8 +26,8 @@ def _avoidance(robot: RobotModel) -> CollisionAvoidance:
 def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotModel, rng: np.random.Generator,
                                                                 random_state) -> None:  # type: ignore[no-untyped-def]
     fast, exact = _avoidance(robot), _avoidance(robot)
-    fast.broad_phase = True  # (44 pairs: below the size where it is on by itself)
-    exact.lower_bounds = lambda state: np.full(len(exact.pairs), -np.inf)  # type: ignore[method-assign]
+    fast.broad_phase = True  # (on by itself with the compiled kinematics; in numpy only from 128 pairs)
+    exact.broad_phase = False
     skipped = 0
     for _ in range(25):
         state = random_state(robot, rng, speed=0.0)
@@ -37,9 +37,11 @@ def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotMode
         bounds = fast.lower_bounds(state)
         apart = bounds > 0  # (a sphere bound says nothing of a penetration depth; such pairs are evaluated)
         assert np.all(bounds[apart] <= ref[apart] + 1e-9)
-        near = ref < fast.d_i + 0.05
+        near = ref < fast.d_i - 1e-6
         assert np.allclose(d[near], ref[near], atol=1e-6)  # GJK/EPA converge to coal's 1e-6 m tolerance
-        assert np.all(d[~near] > fast.d_i[~near])  # far pairs stay outside their influence distance: no rows
+        # the others stay outside their influence distance (no rows), and their figure is a lower bound
+        assert np.all(d[~near] >= fast.d_i[~near] - 1e-6)
+        assert np.all(d[~near] <= ref[~near] + 1e-6)
         skipped += fast.broad_phase_skipped
         fast.broad_phase_skipped = 0
     assert skipped > 0
