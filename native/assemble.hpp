@@ -14,6 +14,11 @@ struct ContactBlock {
   double f_ub;     // upper bound of every coefficient
 };
 
+// The contacts of one contact set, parsed once (their force bounds change every tick).
+struct ContactSet {
+  std::vector<ContactBlock> blocks;
+};
+
 struct Assembled {
   RowMat H, A, C, JtW, W;  // W: (6, nf) the contacts' wrench maps, world axes
   Vec g, b, l, u, lb, ub;

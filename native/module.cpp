@@ -204,29 +204,38 @@ PYBIND11_MODULE(_native, m) {
         return py::make_tuple(A, r);
       });
 
+  py::class_<ContactSet>(m, "ContactSet")
+      .def(py::init([](const Kinematics& kin, const py::list& contacts) {
+             ContactSet set;
+             for (const py::handle& item : contacts) {
+               const auto t = item.cast<py::tuple>();
+               ContactBlock c{t[0].cast<int>(), t[1].cast<RowMat>(), 0.0};
+               if (c.frame < 0 || c.frame >= kin.nframes() || c.W_local.rows() != 6)
+                 throw std::invalid_argument("ContactSet: a contact needs a frame id and a (6, n) wrench map");
+               set.blocks.push_back(std::move(c));
+             }
+             return set;
+           }),
+           py::arg("kinematics"), py::arg("contacts"))
+      .def("__len__", [](const ContactSet& c) { return c.blocks.size(); });
+
   m.def("assemble",
         [](const Kinematics& kin, bool dynamic, const Eigen::Ref<const RowMat>& Hqq, const Eigen::Ref<const Vec>& gq,
-           const Eigen::Ref<const Vec>& lbq, const Eigen::Ref<const Vec>& ubq, const py::list& contacts,
-           const Eigen::Ref<const Vec>& v, double contact_gain, const Eigen::Ref<const RowMat>& M,
-           const Eigen::Ref<const Vec>& N, const Eigen::Ref<const RowMat>& Jd, const Eigen::Ref<const Vec>& d_lower,
-           const Eigen::Ref<const Vec>& tau_max, double force_reg, double rate_reg,
-           const Eigen::Ref<const Vec>& last_f) {
+           const Eigen::Ref<const Vec>& lbq, const Eigen::Ref<const Vec>& ubq, ContactSet& contacts,
+           const Eigen::Ref<const Vec>& f_ub, const Eigen::Ref<const Vec>& v, double contact_gain,
+           const Eigen::Ref<const RowMat>& M, const Eigen::Ref<const Vec>& N, const Eigen::Ref<const RowMat>& Jd,
+           const Eigen::Ref<const Vec>& d_lower, const Eigen::Ref<const Vec>& tau_max, double force_reg,
+           double rate_reg, const Eigen::Ref<const Vec>& last_f) {
           const int nv = kin.tree().nv;
           if (Hqq.rows() != nv || Hqq.cols() != nv || gq.size() != nv || lbq.size() != nv || ubq.size() != nv ||
-              v.size() != nv || Jd.cols() != nv || Jd.rows() != d_lower.size())
+              v.size() != nv || Jd.cols() != nv || Jd.rows() != d_lower.size() ||
+              f_ub.size() != static_cast<Eigen::Index>(contacts.blocks.size()))
             throw std::invalid_argument("assemble: arrays of inconsistent sizes");
           if (dynamic && (M.rows() != nv || M.cols() != nv || N.size() != nv || tau_max.size() != nv - 6))
             throw std::invalid_argument("assemble: M, N or tau_max of the wrong size");
-          std::vector<ContactBlock> blocks;
-          for (const py::handle& item : contacts) {
-            const auto t = item.cast<py::tuple>();
-            ContactBlock c{t[0].cast<int>(), t[1].cast<RowMat>(), t[2].cast<double>()};
-            if (c.frame < 0 || c.frame >= kin.nframes() || c.W_local.rows() != 6)
-              throw std::invalid_argument("assemble: a contact needs a frame id and a (6, n) wrench map");
-            blocks.push_back(std::move(c));
-          }
-          Assembled a = assemble(kin, dynamic, Hqq, gq, lbq, ubq, blocks, v.data(), contact_gain, M, N, Jd, d_lower,
-                                 tau_max, force_reg, rate_reg, last_f);
+          for (size_t i = 0; i < contacts.blocks.size(); ++i) contacts.blocks[i].f_ub = f_ub[i];
+          Assembled a = assemble(kin, dynamic, Hqq, gq, lbq, ubq, contacts.blocks, v.data(), contact_gain, M, N, Jd,
+                                 d_lower, tau_max, force_reg, rate_reg, last_f);
           return py::make_tuple(std::move(a.H), std::move(a.g), std::move(a.A), std::move(a.b), std::move(a.C),
                                 std::move(a.l), std::move(a.u), std::move(a.lb), std::move(a.ub), std::move(a.JtW),
                                 std::move(a.W));

@@ -48,9 +48,23 @@ void joint_acceleration_bounds(int n, const double* q, const double* v, const do
 
 namespace {
 
+// Cholesky factor L Lᵀ of a small dense matrix, unblocked (Eigen's blocked LLT costs more below ~100 rows).
+struct Chol {
+  Eigen::MatrixXd L;
+  bool compute(const Eigen::MatrixXd& A) {
+    L = A;
+    return Eigen::internal::llt_inplace<double, Eigen::Lower>::unblocked(L) == -1;
+  }
+  Eigen::TriangularView<const Eigen::MatrixXd, Eigen::Lower> matrixL() const { return L.triangularView<Eigen::Lower>(); }
+  Eigen::TriangularView<const Eigen::Transpose<const Eigen::MatrixXd>, Eigen::Upper> matrixU() const {
+    return L.transpose().triangularView<Eigen::Upper>();
+  }
+  Vec solve(const Vec& b) const { return matrixU().solve(Vec(matrixL().solve(b))); }
+};
+
 // Factor of H_f = blockdiag(H1, diag(d)) and of the Schur complement S = E H_f⁻¹ Eᵀ = Yᵀ Y.
 struct RangeSpace {
-  Eigen::LLT<Eigen::MatrixXd> L1, LS;
+  Chol L1, LS;
   Eigen::LDLT<Eigen::MatrixXd> LD;  // S when it is (nearly) singular
   bool weak = false;
   Vec inv_sqrt_d;
@@ -118,33 +132,45 @@ ActiveSetResult solve_on_active_set(const Eigen::Ref<const RowMat>& H, const Eig
   auto row_of = [&](int r) -> Eigen::Ref<const Eigen::RowVectorXd> {
     return r < n_eq ? A.row(r) : C.row(active_rows[r - n_eq]);
   };
-  for (int r = 0; r < m; ++r) {
-    const auto src = row_of(r);
-    double rhs = r < n_eq ? b[r] : (rows_lower[active_rows[r - n_eq]] ? l[active_rows[r - n_eq]]
-                                                                        : u[active_rows[r - n_eq]]);
-    for (size_t j = 0; j < fixed_idx.size(); ++j) rhs -= src[fixed_idx[j]] * x_fixed[j];
-    for (int c = 0; c < nf; ++c) E(r, c) = src[free_idx[c]];
-    e[r] = rhs;
-  }
   Eigen::MatrixXd H1(k1, k1);
   Vec g_f(nf), d(nf - k1);
-  for (int a = 0; a < nf; ++a) {
-    const int ia = free_idx[a];
-    double ga = g[ia];
-    if (a < k1) {
-      for (int c = 0; c < k1; ++c) H1(a, c) = H(ia, free_idx[c]);
-      for (size_t j = 0; j < fixed_idx.size(); ++j)
-        if (fixed_idx[j] < k) ga += H(ia, fixed_idx[j]) * x_fixed[j];
-    } else {
-      d[a - k1] = H(ia, ia);
+  if (fixed_idx.empty()) {  // the usual tick: no bound active, so E and H₁ are blocks of the problem
+    if (n_eq) E.topRows(n_eq) = A;
+    e.head(n_eq) = b;
+    for (size_t j = 0; j < active_rows.size(); ++j) {
+      const int i = active_rows[j];
+      E.row(n_eq + j) = C.row(i);
+      e[n_eq + j] = rows_lower[i] ? l[i] : u[i];
     }
-    g_f[a] = ga;
+    H1 = H.topLeftCorner(k1, k1);
+    d = H.diagonal().tail(nf - k1);
+    g_f = g;
+  } else {
+    for (int r = 0; r < m; ++r) {
+      const auto src = row_of(r);
+      double rhs = r < n_eq ? b[r] : (rows_lower[active_rows[r - n_eq]] ? l[active_rows[r - n_eq]]
+                                                                          : u[active_rows[r - n_eq]]);
+      for (size_t j = 0; j < fixed_idx.size(); ++j) rhs -= src[fixed_idx[j]] * x_fixed[j];
+      for (int c = 0; c < nf; ++c) E(r, c) = src[free_idx[c]];
+      e[r] = rhs;
+    }
+    for (int a = 0; a < nf; ++a) {
+      const int ia = free_idx[a];
+      double ga = g[ia];
+      if (a < k1) {
+        for (int c = 0; c < k1; ++c) H1(a, c) = H(ia, free_idx[c]);
+        for (size_t j = 0; j < fixed_idx.size(); ++j)
+          if (fixed_idx[j] < k) ga += H(ia, fixed_idx[j]) * x_fixed[j];
+      } else {
+        d[a - k1] = H(ia, ia);
+      }
+      g_f[a] = ga;
+    }
   }
   if (d.size() && !(d.minCoeff() > 0.0)) return out;
   RangeSpace rs;
   rs.k1 = k1;
-  rs.L1.compute(H1);
-  if (rs.L1.info() != Eigen::Success) return out;
+  if (!rs.L1.compute(H1)) return out;
   rs.inv_sqrt_d = d.cwiseSqrt().cwiseInverse();
   rs.Y.resize(nf, m);
   if (m) {
@@ -166,14 +192,13 @@ ActiveSetResult solve_on_active_set(const Eigen::Ref<const RowMat>& H, const Eig
     for (int a = 0; a < t; ++a)
       for (int c = 0; c <= a; ++c) S(tail_rows[a], tail_rows[c]) += St(a, c);
   }
-  rs.LS.compute(S);
+  const bool factored = rs.LS.compute(S);
   if (m) {
     // redundant contacts (two on one limb) make active rows dependent and S singular: x is still unique, and
     // the pivoted LDLᵀ of S (zero pivots dropped) gives a λ for the consistent system; the checks below accept
     // the result only if it satisfies every constraint
     const double scale = std::max(1.0, S.diagonal().maxCoeff());
-    rs.weak = rs.LS.info() != Eigen::Success ||
-              rs.LS.matrixLLT().diagonal().cwiseAbs2().minCoeff() < 1e-10 * scale;
+    rs.weak = !factored || rs.LS.L.diagonal().cwiseAbs2().minCoeff() < 1e-10 * scale;
     if (rs.weak) {
       rs.LD.compute(S);
       if (rs.LD.info() != Eigen::Success) return out;

@@ -131,6 +131,7 @@ class TaskStack:
         self.collisions: CollisionAvoidance | None = None
         self.last_forces: dict[str, np.ndarray] = {}
         self._wrench_maps: dict[str, np.ndarray] = {}  # this tick's W of each contact (world axes)
+        self._all_wrench_maps: np.ndarray | None = None  # or all of them side by side (compiled assembly)
         self.last_problem: QPProblem | None = None
         self.rate_regularization = rate_regularization
         self._last_x: np.ndarray | None = None  # the previous tick's solution and its layout (size, contacts)
@@ -138,6 +139,7 @@ class TaskStack:
         self.compiled = True  # the compiled task cost for the tasks of a kind it knows (False: Python only)
         self._tasks_version = 0
         self._stop: tuple[object, np.ndarray] | None = None
+        self._contact_cache: tuple[str, object, list[Contact], VariableLayout, _native.ContactSet] | None = None
         self._native_cost: tuple[object, int, _native.TaskCost, list[Task]] | None = None
 
     # ------------------------------------------------------------------------------ configuration
@@ -295,26 +297,37 @@ class TaskStack:
             return self.collisions.rows(state, self.dt)
         return np.zeros((0, self.robot.nv)), np.zeros(0)
 
+    def _compiled_contacts(self, state: RobotState) -> tuple[VariableLayout, _native.ContactSet]:
+        """The variable layout and the compiled contact set, rebuilt when the contact set or the mode changes."""
+        contacts = list(self.contacts.values())
+        cached = self._contact_cache
+        # the cache holds the contact objects themselves (compared by identity), the mode and the kinematics
+        if (cached is None or cached[0] != self.mode or cached[1] is not state.kinematics
+                or len(cached[2]) != len(contacts) or any(a is not b for a, b in zip(cached[2], contacts))):
+            layout = self._layout(contacts, self.robot.nv, 0)
+            blocks = _native.ContactSet(state.kinematics, [(c.frame_id, c.W_local) for c in contacts])
+            cached = self._contact_cache = (self.mode, state.kinematics, contacts, layout, blocks)
+        return cached[3], cached[4]
+
     def _assemble_compiled(self, state: RobotState) -> QPProblem:
         """The ``kinematic`` and ``reduced`` problems assembled by the compiled kernel (same as :meth:`_assemble`)."""
         robot, nv = self.robot, self.robot.nv
         dynamic = self.mode == "dynamic"
-        contacts = list(self.contacts.values())
         Hqq, gq, lbq, ubq = self._cost_and_bounds(state)
         Jd, d_lower = self._collision_rows(state)
-        layout = self._layout(contacts, nv, 0)
+        layout, contact_set = self._compiled_contacts(state)
         n = layout.n if dynamic else nv
         last = self._last_x
         last_f = (last[nv:] if dynamic and self.rate_regularization and last is not None
                   and self._last_layout == (n, tuple(layout.forces)) else _EMPTY)
         M, N = (state.mass_matrix_upper(), state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
+        f_ub = np.array([c.force_upper_bound() for c in self.contacts.values()])
         H, g, A, b, C, lo, up, lb, ub, JtW, W = _native.assemble(
-            state.kinematics, dynamic, Hqq, gq, lbq, ubq,
-            [(c.frame_id, c.W_local, c.force_upper_bound()) for c in contacts], state.v, self.contact_gain,
+            state.kinematics, dynamic, Hqq, gq, lbq, ubq, contact_set, f_ub, state.v, self.contact_gain,
             M, N, Jd, d_lower, robot.tau_max if dynamic else _EMPTY, self.force_regularization,
             self.rate_regularization, last_f)
-        self._wrench_maps = ({name: W[:, sl.start - nv:sl.stop - nv] for name, sl in layout.forces.items()}
-                             if dynamic else {})
+        self._wrench_maps = {}
+        self._all_wrench_maps = W if dynamic else None  # every contact's map, columns as the forces in x
         return QPProblem(H, g, A, b, C, lo, up, lb, ub, layout, self.mode, JtW if dynamic else None,
                          diagonal_from=nv)
 
@@ -324,6 +337,7 @@ class TaskStack:
         dynamic = self.mode == "dynamic"
         contacts = list(self.contacts.values())
         self._wrench_maps = {}
+        self._all_wrench_maps = None
         Hqq, gq, lb, ub = self._cost_and_bounds(state)
         nc = len(contacts)
         Jc = np.empty((6 * nc, nv))
@@ -513,9 +527,11 @@ class TaskStack:
                 else:
                     tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
             shift = nv - nacc
+            all_maps = self._all_wrench_maps
             for name, sl in layout.forces.items():
                 forces[name] = x[sl.start - shift:sl.stop - shift].copy()
-                wrenches[name] = self._wrench_maps[name] @ forces[name]
+                W = all_maps[:, sl.start - nv:sl.stop - nv] if all_maps is not None else self._wrench_maps[name]
+                wrenches[name] = W @ forces[name]
         self.last_forces = dict(forces)
         for c in list(self.contacts.values()):
             c.advance()
