@@ -154,6 +154,75 @@ void Kinematics::add_point_jacobian_linear(int joint, const Vec3& p, double fact
   }
 }
 
+void Kinematics::dynamics(double* Mout, double* Nout) const {
+  const int nj = njoints(), nv = tree_.nv;
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  using Vec6 = Eigen::Matrix<double, 6, 1>;
+  Eigen::Map<RowMat> M(Mout, nv, nv);
+  Eigen::Map<Vec> N(Nout, nv);
+  M.setZero();
+  // body i's spatial inertia at the world origin (motion (v_O, ω) → momentum (p, L_O)), summed over subtrees;
+  // the body's force (f, n_O) at zero joint acceleration, summed likewise
+  std::vector<Mat6> Ic(nj, Mat6::Zero());
+  std::vector<Vec6> F(nj, Vec6::Zero());
+  for (int i = 1; i < nj; ++i) {
+    const double m = tree_.mass[i];
+    const Vec3 c = o[i] + R[i] * tree_.lever[i];
+    const Mat3 Iw = R[i] * tree_.inertia[i] * R[i].transpose();
+    const Mat3 C = skew(c);
+    Ic[i].topLeftCorner<3, 3>() = m * Mat3::Identity();
+    Ic[i].topRightCorner<3, 3>() = -m * C;
+    Ic[i].bottomLeftCorner<3, 3>() = m * C;
+    Ic[i].bottomRightCorner<3, 3>() = Iw - m * C * C;
+    Vec3 lv, av, la, aa;
+    point_motion(i, c, lv, av, la, aa);
+    const Vec3 f = m * (la - tree_.gravity);
+    const Vec3 n_c = Iw * alpha[i] + w[i].cross(Iw * w[i]);
+    F[i].head<3>() = f;
+    F[i].tail<3>() = n_c + c.cross(f);
+  }
+  for (int i = nj - 1; i >= 1; --i) {
+    const int p = tree_.parent[i];
+    if (p > 0) {
+      Ic[p] += Ic[i];
+      F[p] += F[i];
+    }
+  }
+  // motion subspace of each joint at the world origin: a 6-vector (revolute) or 6 × 6 (the free-flyer root)
+  std::vector<Vec6> s1(nj, Vec6::Zero());
+  Mat6 S_root = Mat6::Zero();
+  for (int i = 1; i < nj; ++i) {
+    if (tree_.kind[i] == kFreeFlyer) {
+      S_root.topLeftCorner<3, 3>() = R[i];
+      S_root.topRightCorner<3, 3>() = skew(o[i]) * R[i];
+      S_root.bottomRightCorner<3, 3>() = R[i];
+    } else {
+      s1[i] << o[i].cross(z_[i]), z_[i];
+    }
+  }
+  for (int i = 1; i < nj; ++i) {
+    const int ci = tree_.iv[i];
+    if (tree_.kind[i] == kFreeFlyer) {  // a root: no ancestor
+      const Mat6 Fi = Ic[i] * S_root;
+      N.segment<6>(ci) = S_root.transpose() * F[i];
+      M.block<6, 6>(ci, ci) = S_root.transpose() * Fi;
+      continue;
+    }
+    const Vec6 Fi = Ic[i] * s1[i];
+    N[ci] = s1[i].dot(F[i]);
+    for (int j = i; j > 0; j = tree_.parent[j]) {
+      const int cj = tree_.iv[j];
+      if (tree_.kind[j] == kFreeFlyer) {
+        const Vec6 col = S_root.transpose() * Fi;
+        M.block<6, 1>(cj, ci) = col;
+        M.block<1, 6>(ci, cj) = col.transpose();
+      } else {
+        M(cj, ci) = M(ci, cj) = s1[j].dot(Fi);
+      }
+    }
+  }
+}
+
 Vec3 log3(const Mat3& Rm) {
   const Vec3 s(Rm(2, 1) - Rm(1, 2), Rm(0, 2) - Rm(2, 0), Rm(1, 0) - Rm(0, 1));  // 2 sin θ · axis
   const double c = std::max(-1.0, std::min(1.0, 0.5 * (Rm.trace() - 1.0)));

@@ -24,6 +24,8 @@ struct Tree {
   std::vector<Vec3> axis;       // revolute axis in the joint frame (unit)
   std::vector<double> mass;     // body inertia carried by each joint
   std::vector<Vec3> lever;      // its centre of mass in the joint frame
+  std::vector<Mat3> inertia;    // its rotational inertia about the centre of mass, joint axes
+  Vec3 gravity = Vec3(0.0, 0.0, -9.81);
   std::vector<int> frame_joint; // each frame's parent joint and placement in it
   std::vector<Mat3> frame_R;
   std::vector<Vec3> frame_p;
@@ -54,6 +56,10 @@ class Kinematics {
   void add_point_jacobian_linear(int joint, const Vec3& p, double factor, double* J) const;
   // Velocity (linear, angular) and drift (linear, angular) of a world point p moving with joint j.
   void point_motion(int joint, const Vec3& p, Vec3& lin_v, Vec3& ang_v, Vec3& lin_a, Vec3& ang_a) const;
+
+  // Joint-space inertia M(q) (nv, nv, both triangles) and nonlinear effects N(q, v) (Coriolis, centrifugal,
+  // gravity) at the last update, by the composite-rigid-body and Newton-Euler recursions in world axes.
+  void dynamics(double* M, double* N) const;
 
   // Centre of mass, its velocity and drift, and its (3, nv) Jacobian (computed at update).
   Vec3 com, com_vel, com_drift;

@@ -47,7 +47,8 @@ std::vector<int> ints(const IArray& a) { return std::vector<int>(a.data(), a.dat
 
 Tree make_tree(int nq, int nv, const IArray& parent, const IArray& kind, const IArray& iq, const IArray& iv,
                const DArray& place_R, const DArray& place_p, const DArray& axis, const DArray& mass,
-               const DArray& lever, const IArray& frame_joint, const DArray& frame_R, const DArray& frame_p) {
+               const DArray& lever, const DArray& inertia, const DArray& gravity, const IArray& frame_joint,
+               const DArray& frame_R, const DArray& frame_p) {
   Tree t;
   t.nq = nq;
   t.nv = nv;
@@ -64,6 +65,9 @@ Tree make_tree(int nq, int nv, const IArray& parent, const IArray& kind, const I
   t.axis = vecs(axis, nj, "axis");
   t.mass.assign(mass.data(), mass.data() + nj);
   t.lever = vecs(lever, nj, "lever");
+  t.inertia = mats(inertia, nj, "inertia");
+  check_size(gravity, 3, "gravity");
+  t.gravity = Vec3(gravity.data()[0], gravity.data()[1], gravity.data()[2]);
   t.frame_joint = ints(frame_joint);
   t.frame_R = mats(frame_R, nf, "frame_R");
   t.frame_p = vecs(frame_p, nf, "frame_p");
@@ -99,14 +103,22 @@ PYBIND11_MODULE(_native, m) {
   py::class_<Kinematics, std::shared_ptr<Kinematics>>(m, "Kinematics")
       .def(py::init([](int nq, int nv, const IArray& parent, const IArray& kind, const IArray& iq,
                        const IArray& iv, const DArray& place_R, const DArray& place_p, const DArray& axis,
-                       const DArray& mass, const DArray& lever, const IArray& frame_joint, const DArray& frame_R,
-                       const DArray& frame_p) {
+                       const DArray& mass, const DArray& lever, const DArray& inertia, const DArray& gravity,
+                       const IArray& frame_joint, const DArray& frame_R, const DArray& frame_p) {
              return std::make_shared<Kinematics>(make_tree(nq, nv, parent, kind, iq, iv, place_R, place_p, axis,
-                                                           mass, lever, frame_joint, frame_R, frame_p));
+                                                           mass, lever, inertia, gravity, frame_joint, frame_R,
+                                                           frame_p));
            }),
            py::arg("nq"), py::arg("nv"), py::arg("parent"), py::arg("kind"), py::arg("iq"), py::arg("iv"),
            py::arg("place_R"), py::arg("place_p"), py::arg("axis"), py::arg("mass"), py::arg("lever"),
-           py::arg("frame_joint"), py::arg("frame_R"), py::arg("frame_p"))
+           py::arg("inertia"), py::arg("gravity"), py::arg("frame_joint"), py::arg("frame_R"), py::arg("frame_p"))
+      .def("dynamics",
+           [](const Kinematics& k, Eigen::Ref<RowMat> M, Eigen::Ref<Vec> N) {
+             const int nv = k.tree().nv;
+             if (M.rows() != nv || M.cols() != nv || N.size() != nv || M.outerStride() != nv)
+               throw std::invalid_argument("dynamics: M (nv, nv) C-contiguous and N (nv,)");
+             k.dynamics(M.data(), N.data());
+           })
       .def("update",
            [](Kinematics& k, const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v) {
              if (q.size() != k.tree().nq || v.size() != k.tree().nv)

@@ -47,7 +47,6 @@ class RobotState:
         self._cache: dict[tuple[str, int], object] = {}
         self._com: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
         self._M: np.ndarray | None = None
-        self._M_upper = False  # data.M holds this tick's upper triangle
         self._nle: np.ndarray | None = None
         self._data_fresh = False
         self._placements_fresh = False
@@ -61,7 +60,6 @@ class RobotState:
         self._cache.clear()
         self._com = None
         self._M = None
-        self._M_upper = False
         self._nle = None
         if self.kinematics is not None:
             self.kinematics.update(self.q, self.v)
@@ -189,38 +187,39 @@ class RobotState:
         return self.com_terms()[3]
 
     # ------------------------------------------------------------------------------------- dynamics
+    def _compiled_dynamics(self) -> None:
+        """M and N of this tick from the compiled recursions (once)."""
+        assert self.kinematics is not None
+        M, N = np.empty((self.robot.nv, self.robot.nv)), np.empty(self.robot.nv)
+        self.kinematics.dynamics(M, N)
+        self._M, self._nle = M, N
+
     @property
     def mass_matrix(self) -> np.ndarray:
         """(nv, nv) joint-space inertia matrix M(q), symmetric."""
         if self._M is None:
-            if self.kinematics is not None and not self._M_upper:
-                pin.crba(self.model, self._data, self.q)  # the upper triangle
-                self._data_fresh = False  # (its kinematics pass leaves other velocities in data)
-            M = self._data.M  # (computeAllTerms fills it too)
-            np.copyto(M, M.T, where=self._lower)
-            self._M = M
+            if self.kinematics is not None:
+                self._compiled_dynamics()
+            else:
+                M = self._data.M  # computeAllTerms fills the upper triangle
+                np.copyto(M, M.T, where=self._lower)
+                self._M = M
+        assert self._M is not None
         return self._M
 
     def mass_matrix_upper(self) -> np.ndarray:
-        """M(q) with its upper triangle filled (the lower one is not to be read): what the compiled kernels take."""
-        if self._M is not None:
-            return self._M
-        if self.kinematics is None:
-            return self.mass_matrix
-        if not self._M_upper:
-            pin.crba(self.model, self._data, self.q)
-            self._data_fresh = False
-            self._M_upper = True
-        return self._data.M
+        """M(q) with at least its upper triangle filled: what the compiled kernels take."""
+        return self.mass_matrix
 
     @property
     def nonlinear_effects(self) -> np.ndarray:
         """(nv,) N(q, v) = Coriolis, centrifugal and gravity terms [N, N·m]."""
         if self._nle is None:
             if self.kinematics is not None:
-                pin.nonLinearEffects(self.model, self._data, self.q, self.v)
-                self._data_fresh = False
-            self._nle = self._data.nle
+                self._compiled_dynamics()
+            else:
+                self._nle = self._data.nle
+        assert self._nle is not None
         return self._nle
 
 

@@ -55,6 +55,8 @@ def native_kinematics(model: pin.Model) -> _native.Kinematics | None:
         place_R=np.array([p.rotation for p in place]), place_p=np.array([p.translation for p in place]),
         axis=axis, mass=np.array([model.inertias[i].mass for i in range(nj)]),
         lever=np.array([model.inertias[i].lever for i in range(nj)]),
+        inertia=np.array([model.inertias[i].inertia for i in range(nj)]),
+        gravity=np.array(model.gravity.linear),
         frame_joint=np.array([f.parentJoint for f in frames], dtype=np.int32),
         frame_R=np.array([f.placement.rotation for f in frames]),
         frame_p=np.array([f.placement.translation for f in frames]))
