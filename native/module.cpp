@@ -174,6 +174,38 @@ PYBIND11_MODULE(_native, m) {
              k.point_motion(j, pp, lv, av, la, aa);
              return py::make_tuple(row, nn.dot(lv), nn.dot(la));
            })
+      .def("damper_rows",
+           [](const Kinematics& k, const IArray& joint1, const DArray& p1, const IArray& joint2, const DArray& p2,
+              const DArray& normal) {
+             // for each pair of witness points (p1 on joint1's body, p2 on joint2's, joint 0: the fixed world):
+             // nᵀ(J₂ − J₁) (nv,), the normal velocity nᵀ(ṗ₂ − ṗ₁) and drift nᵀ(J̇₂ − J̇₁)q̇
+             const auto K = joint1.size();
+             if (joint2.size() != K || p1.size() != 3 * K || p2.size() != 3 * K || normal.size() != 3 * K)
+               throw std::invalid_argument("damper_rows: arrays of inconsistent sizes");
+             const int nv = k.tree().nv;
+             RowMat rows = RowMat::Zero(K, nv);
+             Vec ddot = Vec::Zero(K), drift = Vec::Zero(K);
+             RowMat J(6, nv);
+             for (py::ssize_t i = 0; i < K; ++i) {
+               const Vec3 n = Eigen::Map<const Vec3>(normal.data() + 3 * i);
+               const int joints[2] = {joint1.data()[i], joint2.data()[i]};
+               const double* points[2] = {p1.data() + 3 * i, p2.data() + 3 * i};
+               for (int side = 0; side < 2; ++side) {
+                 const int j = joints[side];
+                 if (j < 0 || j >= k.njoints()) throw std::out_of_range("damper_rows: joint id");
+                 if (j == 0) continue;
+                 const double sign = side == 0 ? -1.0 : 1.0;
+                 const Vec3 p = Eigen::Map<const Vec3>(points[side]);
+                 k.point_jacobian(j, p, J.data());
+                 rows.row(i) += sign * (n.transpose() * J.topRows(3));
+                 Vec3 lv, av, la, aa;
+                 k.point_motion(j, p, lv, av, la, aa);
+                 ddot[i] += sign * n.dot(lv);
+                 drift[i] += sign * n.dot(la);
+               }
+             }
+             return py::make_tuple(std::move(rows), std::move(ddot), std::move(drift));
+           })
       .def("joint_placement", [](const Kinematics& k, int j) {
         if (j < 0 || j >= k.njoints()) throw std::out_of_range("joint id");
         return py::make_tuple(Mat3(k.R[j]), Vec3(k.o[j]));

@@ -382,34 +382,51 @@ class CollisionAvoidance:
         lower = np.full(self.n_rows, -np.inf)
         self._active &= near  # pairs beyond d_i (or disabled) go back to the configured ξ
         self.xi_active[~near] = self.xi[~near]
+        # every witness point pair within d_i: (pair, row, joint 1, point 1, joint 2, point 2, normal, ratio)
+        points: list[tuple[int, int, int, np.ndarray, int, np.ndarray, np.ndarray, float]] = []
         for k in np.flatnonzero(near).tolist():
             j1, j2 = self._joints[k]
-            row = self._first_row[k]
             witness = self.reading(k)
             candidates: list[PairReading | None] = [witness]
             if k in self._box_pairs:  # vertex rows, less those that repeat the witness row
                 candidates += [None if np.linalg.norm(c.point1 - witness.point1) < 1e-3 else c
                                for c in self._box_vertex_readings(state, k)]
-            points = []
             for r, cand in enumerate(candidates):
                 if cand is None or cand.distance >= self.d_i[k]:
                     continue
-                J1, v1, a1 = self._projected(state, j1, cand.point1, cand.normal)
-                J2, v2, a2 = self._projected(state, j2, cand.point2, cand.normal)
-                if J2 is None:
-                    assert J1 is not None  # a pair has at least one robot body
-                    J = -J1
-                else:
-                    J = J2 if J1 is None else J2 - J1
-                points.append((r, J, v2 - v1, a2 - a1, (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])))
+                ratio = (cand.distance - self.d_s[k]) / (self.d_i[k] - self.d_s[k])
+                points.append((k, self._first_row[k] + r, j1, cand.point1, j2, cand.point2, cand.normal, ratio))
+        if not points:
+            return Jd, lower
+        J, d_dot, drift = self._point_rows(state, points)
+        ratio = np.array([p[7] for p in points])
+        pair = np.array([p[0] for p in points])
+        for k in np.unique(pair).tolist():
             if not self._active[k]:  # just activated: automatic damping from the approach speed
                 self._active[k] = True
-                needed = [-d_dot / ratio for _, _, d_dot, _, ratio in points if ratio > 1e-6 and d_dot < 0]
-                self.xi_active[k] = max([self.xi[k], *(1.05 * x for x in needed)])
-            for r, J, d_dot, drift, ratio in points:
-                Jd[row + r] = J
-                lower[row + r] = (-self.xi_active[k] * ratio - d_dot) / dt - drift
+                mine = (pair == k) & (ratio > 1e-6) & (d_dot < 0)
+                needed = 1.05 * -d_dot[mine] / ratio[mine]
+                self.xi_active[k] = max(self.xi[k], float(needed.max(initial=-np.inf)))
+        rows = np.array([p[1] for p in points])
+        Jd[rows] = J
+        lower[rows] = (-self.xi_active[pair] * ratio - d_dot) / dt - drift
         return Jd, lower
+
+    def _point_rows(self, state: RobotState, points: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # type: ignore[type-arg]
+        """nᵀ(J₂ − J₁), the normal velocity and the normal drift of each witness point pair."""
+        if state.kinematics is not None:
+            joints1 = np.array([p[2] for p in points], dtype=np.int32)
+            joints2 = np.array([p[4] for p in points], dtype=np.int32)
+            return state.kinematics.damper_rows(joints1, np.array([p[3] for p in points]), joints2,
+                                                np.array([p[5] for p in points]), np.array([p[6] for p in points]))
+        J = np.zeros((len(points), state.model.nv))
+        d_dot, drift = np.zeros(len(points)), np.zeros(len(points))
+        for i, (_, _, j1, p1, j2, p2, n, _) in enumerate(points):
+            J1, v1, a1 = self._projected(state, j1, p1, n)
+            J2, v2, a2 = self._projected(state, j2, p2, n)
+            J[i] = (0.0 if J2 is None else J2) - (0.0 if J1 is None else J1)
+            d_dot[i], drift[i] = v2 - v1, a2 - a1
+        return J, d_dot, drift
 
 
 def _spread_selection(points: np.ndarray, dist: np.ndarray, k: int, face: float = 0.005) -> np.ndarray:

@@ -65,3 +65,25 @@ def test_a_scenario_without_collisions_gets_every_body_against_every_box(tmp_pat
     ctrl = build_controller(loaded, RobotModel(loaded.robot_module))
     assert ctrl.ctx.collisions is not None
     assert [p.body1 for p in ctrl.ctx.collisions.pairs if p.body2 == "table"] == ["R_WRIST_Y_S"]
+
+
+def test_damper_rows_compiled_equal_the_numpy_rows(robot: RobotModel, rng: np.random.Generator,
+                                                    random_state) -> None:  # type: ignore[no-untyped-def]
+    """Constraint (8)'s rows from the compiled point rows equal those from the numpy projections (Pinocchio's
+    joint Jacobians and motions), on random states where pairs are within their influence distance."""
+    from mcret.robots.state import RobotState
+
+    fast, ref = _avoidance(robot), _avoidance(robot)
+    rows_seen = 0
+    for _ in range(25):
+        state = random_state(robot, rng, speed=1.0)
+        slow = RobotState(robot, compiled=False)
+        slow.update(state.q, state.v)
+        fast.update(state)
+        ref.update(slow)
+        J, lower = fast.rows(state, 0.005)
+        J_ref, lower_ref = ref.rows(slow, 0.005)
+        assert np.allclose(J, J_ref, atol=1e-9)
+        assert np.allclose(lower, lower_ref, rtol=1e-9, atol=1e-6)
+        rows_seen += int(np.isfinite(lower).sum())
+    assert rows_seen > 0
