@@ -52,21 +52,28 @@ def _bench(args: argparse.Namespace) -> int:
                   f"{', '.join(qp.PROBLEMS)}", file=sys.stderr)
             return EXIT_BAD_INPUT
     peers: list[dict[str, object]] = []
-    if args.peers:
-        from mcret.benchmarks.peers import run_peers
+    rounds: list[dict[str, object]] = []
+    for _ in range(max(1, args.rounds) if args.peers else 1):  # peers, then mcret, in turn: one ratio per round
+        if args.peers:
+            from mcret.benchmarks.peers import ratios, run_peers
 
-        try:
-            peers = run_peers(args.peers, args.ticks)
-        except (OSError, ValueError) as exc:
-            print(f"mcret bench: --peers {args.peers}: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-    results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
-                     with_scaling=args.scaling)
-    if peers:
-        from mcret.benchmarks.peers import ratios
+            try:
+                peers = run_peers(args.peers, args.ticks)
+            except (OSError, ValueError) as exc:
+                print(f"mcret bench: --peers {args.peers}: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
+        results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
+                         with_scaling=args.scaling)
+        if peers:
+            rounds.append({"peers": peers, "ratios": ratios(results, peers),
+                           **{k: v for k, v in results.items() if k in ("kinematic", "dynamic_2_contacts",
+                                                                          "dynamic_4_contacts")}})
+    if rounds:
+        from mcret.benchmarks.peers import median_ratios
 
         results["peers"] = peers
-        results["ratios"] = ratios(results, peers)
+        results["rounds"] = rounds
+        results["ratios"] = median_ratios(rounds)
     if args.json:
         print(json.dumps(results, indent=2))
         return EXIT_OK
@@ -361,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "contacts (2, 4, 6) and of collision pairs (0, 10, 40, 100)")
     bench.add_argument("--peers", metavar="SCRIPT", help="qp: run the peer baselines script first (its JSON lines, "
                        "e.g. ../shared/peers/run.sh) and report mcret's ratios to them")
+    bench.add_argument("--rounds", type=int, default=1, help="qp with --peers: rounds of peers-then-mcret; the "
+                       "ratios reported are the medians of the rounds' ratios (default 1)")
     bench.add_argument("--robot", default="jvrc1", help="qp: the robot module (a shipped name such as g1, or a YAML "
                        "file; default jvrc1)")
     bench.set_defaults(func=_bench)

@@ -8,6 +8,8 @@ import json
 import subprocess
 from pathlib import Path
 
+import numpy as np
+
 # (mcret problem, peer solver substring, goal ratio): kinematic vs pink+daqp and placo's KinematicsSolver,
 # dynamic vs placo's DynamicsSolver
 GOALS = [("kinematic", "daqp", 0.5), ("kinematic", "KinematicsSolver", 1.0),
@@ -50,4 +52,19 @@ def ratios(results: dict[str, object], peers: list[dict[str, object]]) -> list[d
                 out.append({"problem": problem, "peer": f"{peer['peer']} {peer['solver']}", "ratio": ratio,
                             "goal": goal, "met": ratio <= goal,
                             "p99_ratio": float(mine["p99_ms"]) / float(peer["p99_ms"])})  # type: ignore[arg-type]
+    return out
+
+
+def median_ratios(rounds: list[dict[str, object]]) -> list[dict[str, object]]:
+    """Per (problem, peer): the median over the rounds of the ratio measured in each round, with the goal."""
+    by_key: dict[tuple[str, str], list[dict[str, object]]] = {}
+    for rnd in rounds:
+        for line in rnd["ratios"]:  # type: ignore[attr-defined]
+            by_key.setdefault((line["problem"], line["peer"]), []).append(line)
+    out = []
+    for (problem, peer), lines in by_key.items():
+        ratio = float(np.median([float(x["ratio"]) for x in lines]))  # type: ignore[arg-type]
+        goal = float(lines[0]["goal"])  # type: ignore[arg-type]
+        out.append({"problem": problem, "peer": peer, "ratio": ratio, "goal": goal, "met": ratio <= goal,
+                    "rounds": len(lines), "each": [float(x["ratio"]) for x in lines]})  # type: ignore[arg-type]
     return out

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import operator
 from dataclasses import dataclass
+from typing import Any
 
 import coal
 import numpy as np
@@ -136,7 +137,7 @@ class CollisionAvoidance:
         self.xi_active = self.xi.copy()
         self._active = np.zeros(len(self.pairs), dtype=bool)
         self._distances = np.zeros(len(self.pairs))
-        self._results: list = []
+        self._results: Any = {}  # this tick's coal results by pair (a dict, or the list of all pairs)
         self._readings: dict[int, PairReading] = {}
         self.robot_has_compiled_kinematics = robot.compiled_kinematics
         self._broad_phase_setup()
@@ -412,7 +413,8 @@ class CollisionAvoidance:
         lower[rows] = (-self.xi_active[pair] * ratio - d_dot) / dt - drift
         return Jd, lower
 
-    def _point_rows(self, state: RobotState, points: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # type: ignore[type-arg]
+    def _point_rows(self, state: RobotState, points: list[tuple[int, int, int, np.ndarray, int, np.ndarray, np.ndarray,
+                                                                float]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """nᵀ(J₂ − J₁), the normal velocity and the normal drift of each witness point pair."""
         if state.kinematics is not None:
             joints1 = np.array([p[2] for p in points], dtype=np.int32)

@@ -303,7 +303,8 @@ class TaskStack:
         cached = self._contact_cache
         # the cache holds the contact objects themselves (compared by identity), the mode and the kinematics
         if (cached is None or cached[0] != self.mode or cached[1] is not state.kinematics
-                or len(cached[2]) != len(contacts) or any(a is not b for a, b in zip(cached[2], contacts))):
+                or len(cached[2]) != len(contacts)
+                or any(a is not b for a, b in zip(cached[2], contacts, strict=True))):
             layout = self._layout(contacts, self.robot.nv, 0)
             blocks = _native.ContactSet(state.kinematics, [(c.frame_id, c.W_local) for c in contacts])
             cached = self._contact_cache = (self.mode, state.kinematics, contacts, layout, blocks)
