@@ -142,6 +142,7 @@ class CollisionAvoidance:
         self.robot_has_compiled_kinematics = robot.compiled_kinematics
         self._broad_phase_setup()
         self._d_i_list = self.d_i.tolist()
+        self._warm = [False] * len(self.pairs)  # pairs whose exact distance was computed on the last update
         for k, req in enumerate(self.gdata.collisionRequests):  # the screening query of the broad phase
             req.security_margin = float(self.d_i[k])
             req.enable_contact = False
@@ -258,15 +259,25 @@ class CollisionAvoidance:
         self._results = {}
         self._readings = {}
         if not near:
+            self._warm = [False] * n_pairs
             return
         geom, gdata = self.geom, self.gdata
         pin.updateGeometryPlacements(state.model, state.placement_data(), geom, gdata)
         d_i = self._d_i_list
+        warm = self._warm
+        self._warm = evaluated = [False] * n_pairs
         for k in near:
             if not pin.computeCollision(geom, gdata, k):  # separated by more than d_i
                 distances[k] = max(distances[k], d_i[k])
                 continue
-            res = pin.computeDistance(geom, gdata, k)
+            if warm[k]:
+                res = pin.computeDistance(geom, gdata, k)
+            else:  # GJK's cached guess is only good from the previous tick: a stale one gave wrong witnesses
+                req = gdata.distanceRequests[k]
+                req.gjk_initial_guess = coal.GJKInitialGuess.DefaultGuess
+                res = pin.computeDistance(geom, gdata, k)
+                req.gjk_initial_guess = coal.GJKInitialGuess.CachedGuess
+            evaluated[k] = True
             self._results[k] = res
             distances[k] = res.min_distance
 

@@ -28,7 +28,7 @@ def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotMode
     fast, exact = _avoidance(robot), _avoidance(robot)
     fast.broad_phase = True  # (on by itself with the compiled kinematics; in numpy only from 128 pairs)
     exact.broad_phase = False
-    skipped = 0
+    skipped = exact_near = 0
     for _ in range(25):
         state = random_state(robot, rng, speed=0.0)
         fast.update(state)
@@ -38,13 +38,14 @@ def test_bounds_never_exceed_distances_and_near_pairs_are_exact(robot: RobotMode
         apart = bounds > 0  # (a sphere bound says nothing of a penetration depth; such pairs are evaluated)
         assert np.all(bounds[apart] <= ref[apart] + 1e-9)
         near = ref < fast.d_i - 1e-6
+        exact_near += int(near.sum())
         assert np.allclose(d[near], ref[near], atol=1e-6)  # GJK/EPA converge to coal's 1e-6 m tolerance
         # the others stay outside their influence distance (no rows), and their figure is a lower bound
         assert np.all(d[~near] >= fast.d_i[~near] - 1e-6)
         assert np.all(d[~near] <= ref[~near] + 1e-6)
         skipped += fast.broad_phase_skipped
         fast.broad_phase_skipped = 0
-    assert skipped > 0
+    assert skipped > 0 and exact_near > 0  # both sides of the broad phase were exercised
 
 
 def test_a_scenario_without_collisions_gets_every_body_against_every_box(tmp_path: Path) -> None:
@@ -87,3 +88,33 @@ def test_damper_rows_compiled_equal_the_numpy_rows(robot: RobotModel, rng: np.ra
         assert np.allclose(lower, lower_ref, rtol=1e-9, atol=1e-6)
         rows_seen += int(np.isfinite(lower).sum())
     assert rows_seen > 0
+
+
+def test_broad_phase_distances_along_a_trajectory(robot: RobotModel, rng: np.random.Generator) -> None:
+    """Along a smooth motion, pairs leave and re-enter the exact evaluation (GJK's warm start is then stale):
+    below d_i the broad phase's distances stay those of a pair evaluated at every tick."""
+    from mcret.robots.state import RobotState
+
+    fast, exact = _avoidance(robot), _avoidance(robot)
+    exact.broad_phase = False
+    state = RobotState(robot)
+    q0 = robot.half_sitting()
+    amplitude = 0.6 * rng.uniform(-1.0, 1.0, size=robot.nv - 6)
+    phase = rng.uniform(0.0, 2 * np.pi, size=robot.nv - 6)
+    compared = 0
+    for k in range(300):
+        q = q0.copy()
+        q[7:] = np.clip(q0[7:] + amplitude * np.sin(2 * np.pi * k / 150 + phase), robot.q_min[7:], robot.q_max[7:])
+        state.update(q, np.zeros(robot.nv))
+        fast.update(state)
+        exact.update(state)
+        d, ref = fast.distances(), exact.distances()
+        near = ref < fast.d_i - 1e-6
+        compared += int(near.sum())
+        assert np.allclose(d[near], ref[near], atol=1e-5)
+        assert np.all(d[~near] >= fast.d_i[~near] - 1e-6)
+        for pair in np.flatnonzero(near).tolist():  # the damper rows' witness points and normal
+            a, b = fast.reading(pair), exact.reading(pair)
+            assert np.allclose(a.normal, b.normal, atol=1e-3), (k, fast.pairs[pair])
+            assert np.allclose(a.point1, b.point1, atol=1e-3) and np.allclose(a.point2, b.point2, atol=1e-3)
+    assert compared > 0
