@@ -98,6 +98,32 @@ def _bench(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    from mcret.batch.runner import BatchOptions, run_batch
+
+    if args.workers < 1:
+        print("mcret batch: --workers must be at least 1", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    options = BatchOptions(out=Path(args.out), backend=args.backend, workers=args.workers, ray=args.ray,
+                           resume=args.resume, fps=args.fps, progress=not args.quiet)
+    report = run_batch(Path(args.template), args.motions, options)
+    ok = len(report.results) - len(report.failed)
+    print(f"batch: {ok}/{len(report.results)} items succeeded"
+          + (f", {report.skipped} already done (resumed)" if report.skipped else "")
+          + (" — interrupted" if report.interrupted else ""))
+    for r in report.failed:
+        print(f"  {r.name}: {r.result} (exit {r.exit_code}) — {r.reason}")
+    summary = json.loads((Path(args.out) / "batch.json").read_text())
+    if summary["frames_per_second"]:
+        print(f"  {summary['robot_frames']} robot frames, {summary['motion_seconds']:.1f} motion s in "
+              f"{summary['wall_seconds']:.1f} s wall on {summary['workers']} worker(s): "
+              f"{summary['frames_per_second']:.0f} frames/s, {summary['frames_per_second_per_worker']:.0f} per worker")
+    print(f"  index: {Path(args.out) / 'index.csv'}")
+    return EXIT_OK if not report.failed and not report.interrupted else EXIT_RUN_FAILED
+
+
 def _run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
@@ -373,6 +399,22 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--robot", default="jvrc1", help="qp: the robot module (a shipped name such as g1, or a YAML "
                        "file; default jvrc1)")
     bench.set_defaults(func=_bench)
+
+    batch = sub.add_parser("batch", help="retarget many motions through one scenario template (a dataset)")
+    batch.add_argument("template", help="scenario template YAML (a `type: file` motion; each item sets its file)")
+    batch.add_argument("motions", nargs="+", help="motion files (.bvh, .mvnx) and/or manifests (.yaml: `items:` "
+                       "with motion, name and overrides per item)")
+    batch.add_argument("--out", required=True, help="the batch folder")
+    batch.add_argument("--backend", choices=["kinematic", "pybullet"], help="override the template's backend "
+                       "(kinematic: controlled at each motion's own frame rate)")
+    batch.add_argument("--workers", type=int, default=1, help="processes in parallel (default 1)")
+    batch.add_argument("--ray", metavar="auto|ADDRESS", help="run on a Ray cluster (auto: join or start a local "
+                       'one with --workers CPUs; needs pip install "mcret[ray]")')
+    batch.add_argument("--resume", action="store_true", help="skip the items done before (same motion and "
+                       "resolved scenario)")
+    batch.add_argument("--fps", type=float, help="frame rate of the robot-motion files (default: the motion's)")
+    batch.add_argument("--quiet", action="store_true", help="no progress line")
+    batch.set_defaults(func=_batch)
 
     run = sub.add_parser("run", help="run a scenario")
     run.add_argument("scenario", help="scenario YAML file")

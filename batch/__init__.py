@@ -1,0 +1,1 @@
+"""Batch retargeting of datasets: items, the robot-motion file, the batch runner."""
