@@ -123,9 +123,9 @@ def run_item(spec: ItemSpec) -> ItemResult:
         scenario_path.write_text(spec.scenario_text)
         loaded = load_scenario(scenario_path)
         if spec.dt_from_motion and loaded.motion is not None and loaded.motion.rate > 0:
-            resolved = dict(spec.scenario, dt=round(1.0 / loaded.motion.rate, 9))
-            scenario_path.write_text(yaml.safe_dump(resolved, sort_keys=False))
-            loaded = load_scenario(scenario_path)
+            dt = round(1.0 / loaded.motion.rate, 9)  # (a control period only: nothing else depends on it)
+            loaded.scenario = loaded.scenario.model_copy(update={"dt": dt})
+            scenario_path.write_text(yaml.safe_dump(dict(spec.scenario, dt=dt), sort_keys=False))
         run = run_scenario(loaded, RunOptions(out=folder / "run", progress=False))
         summary = run.summary
         result.result = "success" if run.exit_code == EXIT_OK else "failed"

@@ -102,6 +102,40 @@ def _parse_joint(tokens: _Tokens, joints: list[_Joint], parent: int, n_channels:
             raise InputError(f"{tokens.path}:{wline}: joint {name}: unexpected {word!r}")
 
 
+def _axis_rotations(axis: str, angles: np.ndarray) -> np.ndarray:
+    """(T, 3, 3) rotations about the x, y or z axis by the angles (T,) [rad]."""
+    c, s = np.cos(angles), np.sin(angles)
+    out = np.zeros((angles.size, 3, 3))
+    i, j = {"X": (1, 2), "Y": (2, 0), "Z": (0, 1)}[axis.upper()]
+    k = 3 - i - j
+    out[:, k, k] = 1.0
+    out[:, i, i] = out[:, j, j] = c
+    out[:, i, j], out[:, j, i] = -s, s
+    return out
+
+
+def _quaternions_wxyz(R: np.ndarray) -> np.ndarray:
+    """(T, 4) unit quaternions (w, x, y, z) of rotation matrices (T, 3, 3), from the largest of the four
+    squared components (numerically robust at every angle), w made non-negative."""
+    m00, m11, m22 = R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]
+    squares = np.stack([1 + m00 + m11 + m22, 1 + m00 - m11 - m22, 1 - m00 + m11 - m22, 1 - m00 - m11 + m22], axis=1)
+    best = np.argmax(squares, axis=1)
+    q = np.empty((R.shape[0], 4))
+    r = np.sqrt(np.maximum(squares[np.arange(R.shape[0]), best], 1e-300))
+    d21, d02, d10 = R[:, 2, 1] - R[:, 1, 2], R[:, 0, 2] - R[:, 2, 0], R[:, 1, 0] - R[:, 0, 1]
+    s21, s02, s10 = R[:, 2, 1] + R[:, 1, 2], R[:, 0, 2] + R[:, 2, 0], R[:, 1, 0] + R[:, 0, 1]
+    cases = [np.stack([r, d21 / r, d02 / r, d10 / r], axis=1),
+             np.stack([d21 / r, r, s10 / r, s02 / r], axis=1),
+             np.stack([d02 / r, s10 / r, r, s21 / r], axis=1),
+             np.stack([d10 / r, s02 / r, s21 / r, r], axis=1)]
+    for case in range(4):
+        rows = best == case
+        q[rows] = 0.5 * cases[case][rows]
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[q[:, 0] < 0] *= -1.0
+    return q
+
+
 def read_bvh(path: str | Path, *, units: Literal["m", "cm", "mm", "in"] | float = "cm",
              up: Literal["y", "z"] = "y", skip_first: bool = False) -> Motion:
     """Read a BVH file into world segment positions [m] and orientations (Z up).
@@ -169,28 +203,27 @@ def read_bvh(path: str | Path, *, units: Literal["m", "cm", "mm", "in"] | float 
     T, S = data.shape[0], len(joints)
     positions = np.empty((T, S, 3))
     orientations = np.empty((T, S, 4))
-    for f in range(T):
-        world_R: list[np.ndarray] = []
-        world_p: list[np.ndarray] = []
-        for j in joints:
-            trans = j.offset * scale  # position channels add to the OFFSET (zero for most roots)
-            R = np.eye(3)
-            for c, ch in enumerate(j.channels):
-                v = data[f, j.first_channel + c]
-                if ch.endswith("position"):
-                    trans = trans + _AXES[ch[0]] * (v * scale)
-                else:  # rotations compose in channel order (intrinsic), degrees
-                    R = R @ pin.exp3(_AXES[ch[0]] * np.radians(v))
-            if j.parent < 0:
-                Rw, pw = R, trans
-            else:
-                Rw = world_R[j.parent] @ R
-                pw = world_p[j.parent] + world_R[j.parent] @ trans
-            world_R.append(Rw)
-            world_p.append(pw)
-            positions[f, len(world_p) - 1] = C @ pw
-            quat = pin.Quaternion(C @ Rw @ C.T)
-            orientations[f, len(world_R) - 1] = [quat.w, quat.x, quat.y, quat.z]
+    world_R: list[np.ndarray] = []  # per joint, (T, 3, 3): all frames at once
+    world_p: list[np.ndarray] = []
+    for j in joints:
+        trans = np.broadcast_to(j.offset * scale, (T, 3)).copy()  # position channels add to the OFFSET
+        R = np.broadcast_to(np.eye(3), (T, 3, 3)).copy()
+        for c, ch in enumerate(j.channels):
+            v = data[:, j.first_channel + c]
+            if ch.endswith("position"):
+                trans += _AXES[ch[0]] * (v * scale)[:, None]
+            else:  # rotations compose in channel order (intrinsic), degrees
+                R = R @ _axis_rotations(ch[0], np.radians(v))
+        if j.parent < 0:
+            Rw, pw = R, trans
+        else:
+            Rw = world_R[j.parent] @ R
+            pw = world_p[j.parent] + (world_R[j.parent] @ trans[:, :, None])[:, :, 0]
+        world_R.append(Rw)
+        world_p.append(pw)
+        i = len(world_p) - 1
+        positions[:, i] = pw @ C.T
+        orientations[:, i] = _quaternions_wxyz(C @ Rw @ C.T)
     times = np.arange(T) * dt
     unit = units if isinstance(units, str) else f"×{scale}"
     return Motion([j.name for j in joints], times, positions, orientations, 1.0 / dt, source=p, units=unit)

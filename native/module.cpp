@@ -4,6 +4,7 @@
 #include <pybind11/numpy.h>
 #include <pybind11/stl.h>
 
+#include <algorithm>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -312,6 +313,42 @@ PYBIND11_MODULE(_native, m) {
           Vec tau = (M.selfadjointView<Eigen::Upper>() * qdd + N - JtW * f).tail(nv - 6);
           return tau;
         });
+
+  m.def("convex_hull_2d", [](const DArray& points) {
+    // counter-clockwise hull vertices of 2-D points (n, ≥2 columns: x, y first), by Andrew's monotone chain;
+    // collinear points are dropped; fewer than 3 vertices or no area is an error (ValueError)
+    if (points.ndim() != 2 || points.shape(1) < 2) throw std::invalid_argument("points must be (n, 2 or 3)");
+    const auto n = points.shape(0), cols = points.shape(1);
+    std::vector<std::pair<double, double>> p(n);
+    for (py::ssize_t i = 0; i < n; ++i) p[i] = {points.data()[i * cols], points.data()[i * cols + 1]};
+    std::sort(p.begin(), p.end());
+    p.erase(std::unique(p.begin(), p.end()), p.end());
+    auto cross = [](const std::pair<double, double>& o, const std::pair<double, double>& a,
+                    const std::pair<double, double>& b) {
+      return (a.first - o.first) * (b.second - o.second) - (a.second - o.second) * (b.first - o.first);
+    };
+    std::vector<std::pair<double, double>> h(2 * p.size());
+    size_t k = 0;
+    for (size_t i = 0; i < p.size(); ++i) {
+      while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+      h[k++] = p[i];
+    }
+    for (size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+      while (k >= t && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+      h[k++] = p[i];
+    }
+    if (k > 0) --k;  // the last point repeats the first
+    double area = 0.0;
+    for (size_t i = 0; i < k; ++i) {
+      const auto& a = h[i];
+      const auto& b = h[(i + 1) % k];
+      area += a.first * b.second - b.first * a.second;
+    }
+    if (k < 3 || !(0.5 * area > 1e-12)) throw py::value_error("the contact points do not span an area");
+    RowMat out(k, 2);
+    for (size_t i = 0; i < k; ++i) out.row(i) << h[i].first, h[i].second;
+    return out;
+  });
 
   m.def("joint_acceleration_bounds",
         [](const Eigen::Ref<const Vec>& q, const Eigen::Ref<const Vec>& v, const Eigen::Ref<const Vec>& q_min,

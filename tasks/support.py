@@ -9,6 +9,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.spatial import ConvexHull, QhullError
 
+from mcret import _native
 from mcret.robots.model import Surface
 
 WEIGHT_BEARING_COS = math.cos(math.radians(45.0))
@@ -16,7 +17,17 @@ WEIGHT_BEARING_COS = math.cos(math.radians(45.0))
 
 
 def support_polygon(points: np.ndarray) -> np.ndarray:
-    """Counter-clockwise vertices (k, 2) of the convex hull of points' ground projections (n, 2|3)."""
+    """Counter-clockwise vertices (k, 2) of the convex hull of points' ground projections (n, 2|3) (the
+    compiled monotone chain; scipy's Qhull costs ~0.1 ms a call here).
+
+    Raises:
+        ValueError: the points do not span an area.
+    """
+    return _native.convex_hull_2d(np.ascontiguousarray(points, dtype=float))
+
+
+def support_polygon_qhull(points: np.ndarray) -> np.ndarray:
+    """The same hull by scipy's Qhull (the reference of the tests)."""
     xy = np.asarray(points, dtype=float)[:, :2]
     try:
         hull = ConvexHull(xy)

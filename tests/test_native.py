@@ -253,3 +253,24 @@ def test_active_set_step_with_active_rows_and_bounds() -> None:
     assert np.allclose(fast.z, ref.z, atol=1e-6) and np.allclose(fast.y, ref.y, atol=1e-6)
     wrong = ActiveSet(~active.rows_lower & ~active.rows_upper, active.rows_upper, active.box_lower, active.box_upper)
     assert solve_on_active_set(problem, wrong) is None
+
+
+def test_convex_hull_equals_qhull() -> None:
+    """The compiled support-polygon hull has Qhull's vertices (same set, counter-clockwise), and refuses
+    points without area as Qhull does."""
+    from mcret.tasks.support import polygon_centroid, support_polygon, support_polygon_qhull
+
+    rng = np.random.default_rng(12)
+    for n in (3, 4, 8, 16, 40):
+        for _ in range(20):
+            pts = rng.normal(size=(n, 3))
+            fast, ref = support_polygon(pts), support_polygon_qhull(pts)
+            assert fast.shape == ref.shape
+            assert {tuple(p) for p in np.round(fast, 12)} == {tuple(p) for p in np.round(ref, 12)}
+            x, y = fast[:, 0], fast[:, 1]
+            assert np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0  # counter-clockwise
+            assert np.allclose(polygon_centroid(fast), polygon_centroid(ref))
+    square = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5]])
+    assert len(support_polygon(square)) == 4  # collinear and inner points dropped
+    with pytest.raises(ValueError):
+        support_polygon(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))
