@@ -67,6 +67,7 @@ class SegmentTrack:
     kind: SegmentKind
     values: np.ndarray
     rates: np.ndarray
+    steps: np.ndarray | None = None  # frames: log₃(R_iᵀ R_{i+1}) of each interval (T−1, 3), computed once
 
 
 class SegmentReferences:
@@ -97,6 +98,8 @@ class SegmentReferences:
             return None if pa is None or pb is None else turned(smooth(pb - pa, motion.rate, smoothing)[0])
 
         self.tracks: dict[str, SegmentTrack] = {}
+        self._bracket_t = float("nan")
+        self._bracket = (0, 0.0)
         shoulders = between("right_shoulder", "left_shoulder")
         for name in segments:
             if name in FRAMES:
@@ -104,7 +107,8 @@ class SegmentReferences:
                 if up is None or shoulders is None:
                     continue
                 R = upright_frames(up, shoulders)
-                self.tracks[name] = SegmentTrack("frame", R, _angular_rates(R, self.times))
+                steps = np.array([pin.log3(R[k].T @ R[k + 1]) for k in range(R.shape[0] - 1)]).reshape(-1, 3)
+                self.tracks[name] = SegmentTrack("frame", R, _angular_rates(R, self.times), steps)
             else:
                 d = between(*DIRECTIONS[name])
                 if d is None:
@@ -124,12 +128,18 @@ class SegmentReferences:
         if t <= times[0] or t >= times[-1]:
             k = 0 if t <= times[0] else times.size - 1
             return track.values[k].copy(), np.zeros(3)
-        i = min(int(np.searchsorted(times, t, side="right")) - 1, times.size - 2)
-        w = float((t - times[i]) / (times[i + 1] - times[i]))
+        if self._bracket_t != t:  # the same t for every segment of a tick: one search
+            i = min(int(np.searchsorted(times, t, side="right")) - 1, times.size - 2)
+            self._bracket = (i, float((t - times[i]) / (times[i + 1] - times[i])))
+            self._bracket_t = t
+        i, w = self._bracket
         rate = (1 - w) * track.rates[i] + w * track.rates[i + 1]
         if track.kind == "frame":
             Ri = track.values[i]
-            return Ri @ pin.exp3(w * pin.log3(Ri.T @ track.values[i + 1])), rate
+            if w == 0.0:  # on a frame (a batch controlled at the motion's own rate)
+                return Ri.copy(), rate
+            step = track.steps[i] if track.steps is not None else pin.log3(Ri.T @ track.values[i + 1])
+            return Ri @ pin.exp3(w * step), rate
         u = (1 - w) * track.values[i] + w * track.values[i + 1]
         return u / np.linalg.norm(u), rate
 

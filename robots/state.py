@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.robots.model import RobotModel
-from mcret.robots.spatial import cross
+from mcret.robots.spatial import Placement, cross
 from mcret.robots.tree import native_kinematics
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
