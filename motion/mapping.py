@@ -16,10 +16,11 @@ floor onto the robot's.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import savgol_filter
 
 from mcret.errors import InputError
 from mcret.motion.model import Motion
@@ -118,9 +119,44 @@ def smooth(values: np.ndarray, rate: float, spec: SmoothingSpec) -> tuple[np.nda
         zeros = np.zeros_like(values)
         return values.copy(), zeros, zeros.copy()
     dt = 1.0 / rate
-    kw = {"window_length": n, "polyorder": spec.order, "axis": 0, "mode": "interp"}
-    return (savgol_filter(values, deriv=0, **kw), savgol_filter(values, deriv=1, delta=dt, **kw),
-            savgol_filter(values, deriv=2, delta=dt, **kw))
+    return tuple(savitzky_golay(values, n, spec.order, d, dt) for d in range(3))  # type: ignore[return-value]
+
+
+def savitzky_golay(values: np.ndarray, n: int, order: int, deriv: int, dt: float) -> np.ndarray:
+    """Savitzky–Golay smoothing (``deriv`` 0) or derivative of (T, ...) samples along axis 0.
+
+    Each output is the ``deriv``-th derivative, at the window's centre, of the degree-``order`` polynomial
+    fitted by least squares to the ``n`` samples (n odd) around it; the first and last n // 2 outputs are
+    those of the polynomial fitted to the first and last n samples (no padding).
+
+    Args:
+        values: samples (T ≥ n, ...).
+        n: odd window length [samples].
+        order: polynomial degree (< n).
+        deriv: derivative order.
+        dt: sample period [s].
+    """
+    half = n // 2
+    x = np.arange(-half, half + 1, dtype=float)
+    fit = np.linalg.pinv(np.vander(x, order + 1, increasing=True))  # (order + 1, n): coefficients of y
+    # d-th derivative of Σ c_k x^k at x: Σ_{k≥d} k!/(k−d)! c_k x^(k−d)
+    k = np.arange(order + 1)
+    falling = np.array([math.perm(int(j), deriv) if j >= deriv else 0 for j in k], dtype=float)
+
+    def derivative_rows(at: np.ndarray) -> np.ndarray:  # (len(at), n): output = rows @ window
+        powers = np.where(k >= deriv, np.power.outer(at, np.maximum(k - deriv, 0)), 0.0)
+        return (powers * falling) @ fit / dt**deriv
+
+    T = values.shape[0]
+    flat = values.reshape(T, -1)
+    out = np.empty_like(flat)
+    centre = derivative_rows(np.zeros(1))[0]
+    windows = np.lib.stride_tricks.sliding_window_view(flat, n, axis=0)  # (T − n + 1, m, n)
+    out[half:T - half] = windows @ centre
+    edge = derivative_rows(x[:half])
+    out[:half] = edge @ flat[:n]
+    out[T - half:] = derivative_rows(x[half + 1:]) @ flat[T - n:]
+    return out.reshape(values.shape)
 
 
 @dataclass(frozen=True)

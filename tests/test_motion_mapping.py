@@ -173,3 +173,20 @@ def test_events_auto_in_the_table_scenario() -> None:
     assert [(e.link, e.type) for e in loaded.events] == [
         ("right_hand", "enter"), ("right_hand", "leave"), ("right_hand", "enter"), ("left_hand", "enter"),
         ("left_hand", "leave"), ("right_hand", "leave")]
+
+
+def test_savitzky_golay_equals_scipy() -> None:
+    """The package's Savitzky–Golay filter (smoothing, first and second derivative, polynomial edges) equals
+    scipy.signal.savgol_filter in its ``interp`` mode."""
+    import numpy as np
+    from scipy.signal import savgol_filter
+
+    from mcret.motion.mapping import savitzky_golay
+
+    rng = np.random.default_rng(0)
+    y = np.cumsum(rng.normal(size=(200, 3)), axis=0)
+    for n, order in ((31, 3), (7, 3), (5, 2), (121, 3)):
+        for d in range(3):
+            ours = savitzky_golay(y, n, order, d, 0.01)
+            ref = savgol_filter(y, n, order, deriv=d, delta=0.01, axis=0, mode="interp")
+            assert np.allclose(ours, ref, rtol=1e-10, atol=1e-9 * np.abs(ref).max())
