@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,7 +42,18 @@ class RunLog:
         arrays: dict[str, np.ndarray] = {"link_names": np.array(self.link_names),
                                          "state_names": np.array(self.state_names),
                                          "segment_names": np.array(self.segment_names, dtype=str), **self.arrays()}
-        np.savez_compressed(path, **arrays)  # type: ignore[arg-type]
+        write_npz(path, arrays)
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write arrays as an ``.npz`` (``np.load`` reads it) deflated at level 1 (numpy's ``savez_compressed``
+    takes about 5× longer here), atomically."""
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED, compresslevel=1) as zf:
+        for key, value in arrays.items():
+            with zf.open(f"{key}.npy", "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.asanyarray(value), allow_pickle=False)
+    tmp.replace(path)
 
 
 def write_json(path: Path, data: dict[str, object]) -> None:

@@ -439,7 +439,7 @@ class Runner:
         ctx = self.ctx
         names = self.log.link_names
         forces = np.array([float(sol.wrenches[n][2]) if n in sol.wrenches else 0.0 for n in names])
-        positions = np.array([ctx.state.frame_pose(ctx.links[n].frame_id).translation for n in names])
+        positions = np.array([ctx.state.frame_position(ctx.links[n].frame_id) for n in names])
         refs = np.array([ctx.reference(n, ctx.clock.t)[0] if ctx.links[n].track else positions[i]
                          for i, n in enumerate(names)])
         sim_forces = np.zeros(len(names))

@@ -54,13 +54,17 @@ class GeometricContacts:
         """Every hull touching or penetrating an environment body at q (normal force unknown: 0)."""
         if not self.pairs:
             return []
-        pin.framesForwardKinematics(self.robot.model, self.data, q)
+        pin.forwardKinematics(self.robot.model, self.data, q)
         pin.updateGeometryPlacements(self.robot.model, self.data, self.geom, self.gdata)
-        pin.computeDistances(self.geom, self.gdata)
+        # a collision query per pair (GJK stops once it separates the shapes), a distance only where they touch
+        if not pin.computeCollisions(self.geom, self.gdata, False):
+            return []
         out = []
-        for (link, body), res in zip(self.pairs, self.gdata.distanceResults, strict=True):
-            if res.min_distance <= 0.0:
-                out.append(ContactReading(link, body, 0.0, np.array(res.getNearestPoint1())))
+        for k, ((link, body), res) in enumerate(zip(self.pairs, self.gdata.collisionResults, strict=True)):
+            if res.isCollision():
+                hit = pin.computeDistance(self.geom, self.gdata, k)
+                if hit.min_distance <= 0.0:
+                    out.append(ContactReading(link, body, 0.0, np.array(hit.getNearestPoint1())))
         return out
 
 

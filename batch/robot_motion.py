@@ -32,13 +32,11 @@ def write_robot_motion(log_path: Path, out: Path, fps: float, loaded: Any) -> tu
         q, v = log["q"][keep], log["v"][keep]
         contact = log["in_contact"][keep].astype(bool)
         link_names = [str(n) for n in log["link_names"]]
+    from mcret.app.runlog import write_npz
     from mcret.robots import load_robot
 
     robot = load_robot(loaded.scenario.robot)  # as the scenario loader resolved it
-    if time.size == 0:
-        frames = np.zeros(0)
-    else:
-        frames = np.arange(time[0], time[-1] + 1e-9, 1.0 / fps)
+    frames = np.zeros(0) if time.size == 0 else np.arange(time[0], time[-1] + 1e-9, 1.0 / fps)
     T = frames.size
     qi = np.stack([np.interp(frames, time, q[:, j]) for j in range(q.shape[1])], axis=1) if T else q[:0]
     vi = np.stack([np.interp(frames, time, v[:, j]) for j in range(v.shape[1])], axis=1) if T else v[:0]
@@ -49,10 +47,10 @@ def write_robot_motion(log_path: Path, out: Path, fps: float, loaded: Any) -> tu
         flags = contact[idx]
     else:
         flags = contact[:0]
-    np.savez_compressed(
-        out, fps=np.float64(fps), time=frames - (frames[0] if T else 0.0), robot=np.array(robot.name),
+    write_npz(out, dict(
+        fps=np.float64(fps), time=frames - (frames[0] if T else 0.0), robot=np.array(robot.name),
         source=np.array(str(loaded.scenario.motion.file) if loaded.scenario.motion is not None else ""),
         joint_names=np.array(robot.joint_names), joint_pos=qi[:, 7:], joint_vel=vi[:, 6:],
         root_pos=qi[:, :3], root_quat=qi[:, 3:7], root_lin_vel=vi[:, :3], root_ang_vel=vi[:, 3:6],
-        link_names=np.array(link_names), contact=flags)
+        link_names=np.array(link_names), contact=flags))
     return T, float(frames[-1] - frames[0]) if T > 1 else 0.0

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import pinocchio as pin
 
 from mcret.errors import InputError
 from mcret.motion.model import Motion

@@ -17,7 +17,6 @@ floor onto the robot's.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -248,6 +247,8 @@ class HumanReferences:
         self.smoothing = smoothing or SmoothingSpec()
         self.end = motion.duration
         self.times = motion.times
+        self._bracket_t = float("nan")  # the last sample time and its (frame, weight)
+        self._bracket = (0, 0.0)
         k = motion.index(pelvis)
         yaw = heading(motion, pelvis) if heading_yaw is None else np.asarray(heading_yaw, dtype=float)
         T = motion.times.size
@@ -293,7 +294,12 @@ class HumanReferences:
             return p[0].copy(), np.zeros(3), np.zeros(3)
         if t >= times[-1]:
             return p[-1].copy(), np.zeros(3), np.zeros(3)
-        i = min(int(np.searchsorted(times, t, side="right")) - 1, times.size - 2)
-        w = float((t - times[i]) / (times[i + 1] - times[i]))
+        if self._bracket_t != t:  # one search per tick for every track
+            i = min(int(np.searchsorted(times, t, side="right")) - 1, times.size - 2)
+            self._bracket = (i, float((t - times[i]) / (times[i + 1] - times[i])))
+            self._bracket_t = t
+        i, w = self._bracket
+        if w < 1e-9:  # on a frame (a batch controlled at the motion's own rate)
+            return p[i].copy(), v[i].copy(), a[i].copy()
         return ((1 - w) * p[i] + w * p[i + 1], (1 - w) * v[i] + w * v[i + 1], (1 - w) * a[i] + w * a[i + 1])
 

@@ -133,11 +133,11 @@ class SegmentReferences:
             self._bracket = (i, float((t - times[i]) / (times[i + 1] - times[i])))
             self._bracket_t = t
         i, w = self._bracket
+        if w < 1e-9:  # on a frame (a batch controlled at the motion's own rate)
+            return track.values[i].copy(), track.rates[i].copy()
         rate = (1 - w) * track.rates[i] + w * track.rates[i + 1]
         if track.kind == "frame":
             Ri = track.values[i]
-            if w == 0.0:  # on a frame (a batch controlled at the motion's own rate)
-                return Ri.copy(), rate
             step = track.steps[i] if track.steps is not None else pin.log3(Ri.T @ track.values[i + 1])
             return Ri @ pin.exp3(w * step), rate
         u = (1 - w) * track.values[i] + w * track.values[i + 1]

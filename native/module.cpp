@@ -5,6 +5,8 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -348,6 +350,30 @@ PYBIND11_MODULE(_native, m) {
     RowMat out(k, 2);
     for (size_t i = 0; i < k; ++i) out.row(i) << h[i].first, h[i].second;
     return out;
+  });
+
+  m.def("signed_margin", [](const DArray& point, const DArray& vertices) {
+    // distance from a 2-D point to a counter-clockwise polygon's boundary: > 0 inside, < 0 outside
+    if (point.size() < 2 || vertices.ndim() != 2 || vertices.shape(1) != 2 || vertices.shape(0) < 1)
+      throw std::invalid_argument("signed_margin: a point and (k, 2) vertices");
+    const double px = point.data()[0], py = point.data()[1];
+    const auto k = vertices.shape(0);
+    const double* v = vertices.data();
+    double inside_min = std::numeric_limits<double>::infinity(), outside_min = inside_min;
+    bool inside = true;
+    for (py::ssize_t i = 0; i < k; ++i) {
+      const double ax = v[2 * i], ay = v[2 * i + 1];
+      const double bx = v[2 * ((i + 1) % k)], by = v[2 * ((i + 1) % k) + 1];
+      const double ex = bx - ax, ey = by - ay;
+      const double len2 = ex * ex + ey * ey, len = std::sqrt(len2);
+      const double side = (ex * (py - ay) - ey * (px - ax)) / len;  // > 0 on the interior side
+      if (side < 0) inside = false;
+      inside_min = std::min(inside_min, side);
+      const double t = std::max(0.0, std::min(1.0, ((px - ax) * ex + (py - ay) * ey) / len2));
+      const double dx = ax + t * ex - px, dy = ay + t * ey - py;
+      outside_min = std::min(outside_min, std::sqrt(dx * dx + dy * dy));
+    }
+    return inside ? inside_min : -outside_min;
   });
 
   m.def("joint_acceleration_bounds",

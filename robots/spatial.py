@@ -57,6 +57,6 @@ class Placement:
         """The placement applied to a point (3,)."""
         return self.rotation @ x + self.translation
 
-    def actInv(self, x: np.ndarray) -> np.ndarray:  # noqa: N802 (Pinocchio's name)
+    def actInv(self, x: np.ndarray) -> np.ndarray:
         """The inverse placement applied to a point (3,)."""
         return self.rotation.T @ (x - self.translation)

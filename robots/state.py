@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from mcret.robots.model import RobotModel
-from mcret.robots.spatial import Placement, cross
+from mcret.robots.spatial import cross
 from mcret.robots.tree import native_kinematics
 
 _LWA = pin.LOCAL_WORLD_ALIGNED
@@ -102,6 +102,12 @@ class RobotState:
         if self.kinematics is None:
             return self._data.oMf[fid].translation.copy()
         return self.kinematics.frame_pos[fid].copy()
+
+    def frame_rotation(self, fid: int) -> np.ndarray:
+        """World rotation (3, 3) of a frame."""
+        if self.kinematics is None:
+            return self._data.oMf[fid].rotation.copy()
+        return self.kinematics.frame_rot[fid].reshape(3, 3).copy()
 
     def frame_jacobian(self, fid: int) -> np.ndarray:
         """(6, nv) frame Jacobian, linear rows first."""

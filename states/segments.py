@@ -70,8 +70,8 @@ class RobotSegment:
         """The robot segment now, comparable with a reference: a rotation (the link's, rest removed) or a
         unit vector."""
         if self.kind == "frame":
-            return state.frame_pose(self.frames[0]).rotation @ self.rest.T
-        d = state.frame_pose(self.frames[1]).translation - state.frame_pose(self.frames[0]).translation
+            return state.frame_rotation(self.frames[0]) @ self.rest.T
+        d = state.frame_position(self.frames[1]) - state.frame_position(self.frames[0])
         return d / np.linalg.norm(d)
 
 

@@ -63,7 +63,14 @@ def polygon_centroid(vertices: np.ndarray) -> np.ndarray:
 
 
 def signed_margin(point: np.ndarray, vertices: np.ndarray) -> float:
-    """Distance [m] from a 2D point to the polygon's boundary: > 0 inside, < 0 outside (CCW vertices)."""
+    """Distance [m] from a 2D point to the polygon's boundary: > 0 inside, < 0 outside (CCW vertices);
+    compiled (:func:`signed_margin_numpy` is the same in numpy, the tests' reference)."""
+    return float(_native.signed_margin(np.ascontiguousarray(point[:2], dtype=float),
+                                       np.ascontiguousarray(vertices, dtype=float)))
+
+
+def signed_margin_numpy(point: np.ndarray, vertices: np.ndarray) -> float:
+    """:func:`signed_margin` in numpy."""
     p = np.asarray(point, dtype=float)[:2]
     a = vertices
     b = np.roll(vertices, -1, axis=0)

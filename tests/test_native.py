@@ -274,3 +274,14 @@ def test_convex_hull_equals_qhull() -> None:
     assert len(support_polygon(square)) == 4  # collinear and inner points dropped
     with pytest.raises(ValueError):
         support_polygon(np.array([[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]))
+
+
+def test_signed_margin_equals_the_numpy_form() -> None:
+    """Inside, outside beside an edge and outside beyond a vertex of random convex polygons."""
+    from mcret.tasks.support import signed_margin, signed_margin_numpy, support_polygon
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        poly = support_polygon(rng.normal(size=(8, 2)))
+        for p in rng.normal(size=(10, 2)) * 2.0:
+            assert np.isclose(signed_margin(p, poly), signed_margin_numpy(p, poly), atol=1e-12)
