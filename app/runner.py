@@ -482,20 +482,51 @@ class Runner:
         source = ctx.segment_references
         human = source.inner if isinstance(source, BlendedSegments) else source
         if human is not None and segments and n:
-            state = RobotState(self.robot)
-            zero = np.zeros(self.robot.nv)
             try:
-                for i, (q, t, lifted) in enumerate(zip(cols["q"], cols["t"], cols["on_lifter"], strict=True)):
-                    if lifted:
-                        continue
-                    state.update(np.asarray(q), zero)
-                    for j, seg in enumerate(segments):
-                        ref = human.sample(seg.name, float(t))[0]
-                        errors[i, j] = segment_error_deg(seg.kind, seg.value(state), ref)
+                errors = self._segment_errors_of_log(human, segments, cols, n)
             except Exception as exc:  # the log is still written; the segment figures are then missing
                 print(f"mcret: whole-body segment errors not computed: {exc}", file=sys.stderr)
                 errors[:] = np.nan
         cols["segment_error_deg"] = list(errors)
+
+    def _segment_errors_of_log(self, human: Any, segments: list[Any], cols: dict[str, list[Any]],
+                               n: int) -> np.ndarray:
+        """(n, segments) angle [deg] of each logged tick's robot segments from the person's: the robot's
+        frames gathered tick by tick, the angles computed per segment over all ticks at once."""
+        from mcret.motion.segments import SegmentReferences, sample_values, segment_errors_deg
+
+        errors = np.full((n, len(segments)), np.nan)
+        lifted = np.asarray(cols["on_lifter"], dtype=bool)
+        rows = np.flatnonzero(~lifted)
+        state = RobotState(self.robot)
+        zero = np.zeros(self.robot.nv)
+        kin = state.kinematics
+        if not rows.size:
+            return errors
+        if kin is None or not isinstance(human, SegmentReferences):  # one tick, one segment at a time
+            for i in rows.tolist():
+                state.update(np.asarray(cols["q"][i]), zero)
+                for j, seg in enumerate(segments):
+                    ref = human.sample(seg.name, float(cols["t"][i]))[0]
+                    errors[i, j] = segment_error_deg(seg.kind, seg.value(state), ref)
+            return errors
+        fids = sorted({f for seg in segments for f in seg.frames})
+        col = {f: c for c, f in enumerate(fids)}
+        pos = np.empty((rows.size, len(fids), 3))
+        rot = np.empty((rows.size, len(fids), 9))
+        for r, i in enumerate(rows.tolist()):
+            kin.update(np.asarray(cols["q"][i], dtype=float), zero)
+            pos[r] = kin.frame_pos[fids]
+            rot[r] = kin.frame_rot[fids]
+        times = np.asarray(cols["t"], dtype=float)[rows]
+        for j, seg in enumerate(segments):
+            if seg.kind == "frame":
+                values = rot[:, col[seg.frames[0]]].reshape(-1, 3, 3) @ seg.rest.T
+            else:
+                d = pos[:, col[seg.frames[1]]] - pos[:, col[seg.frames[0]]]
+                values = d / np.linalg.norm(d, axis=1, keepdims=True)
+            errors[rows, j] = segment_errors_deg(seg.kind, values, sample_values(human, seg.name, times))
+        return errors
 
     def _segment_columns(self) -> dict[str, np.ndarray]:
         """Whole-body tracking: each segment's angle [deg] from the person's (unblended) reference, and whether

@@ -144,6 +144,41 @@ class SegmentReferences:
         return u / np.linalg.norm(u), rate
 
 
+def _exp3_many(w: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotations of (N, 3) rotation vectors (Rodrigues' formula, series near zero)."""
+    theta = np.linalg.norm(w, axis=1)
+    small = theta < 1e-8
+    safe = np.where(small, 1.0, theta)
+    a = np.where(small, 1.0 - theta**2 / 6.0, np.sin(theta) / safe)
+    b = np.where(small, 0.5 - theta**2 / 24.0, (1.0 - np.cos(theta)) / safe**2)
+    K = np.zeros((w.shape[0], 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -w[:, 2], w[:, 1], -w[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = w[:, 2], -w[:, 1], w[:, 0]
+    return np.eye(3) + a[:, None, None] * K + b[:, None, None] * (K @ K)
+
+
+def sample_values(refs: SegmentReferences, name: str, ts: np.ndarray) -> np.ndarray:
+    """The values of :meth:`SegmentReferences.sample` at many times at once: (N, 3, 3) or (N, 3)."""
+    track, times = refs.tracks[name], refs.times
+    t = np.clip(np.asarray(ts, dtype=float), times[0], times[-1])
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, times.size - 2)
+    w = np.clip((t - times[i]) / (times[i + 1] - times[i]), 0.0, 1.0)
+    if track.kind == "frame":
+        steps = track.steps if track.steps is not None else np.array(
+            [pin.log3(track.values[k].T @ track.values[k + 1]) for k in range(times.size - 1)])
+        return track.values[i] @ _exp3_many(w[:, None] * steps[i])
+    u = (1 - w)[:, None] * track.values[i] + w[:, None] * track.values[i + 1]
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
+def segment_errors_deg(kind: SegmentKind, values: np.ndarray, references: np.ndarray) -> np.ndarray:
+    """:func:`segment_error_deg` of many (value, reference) pairs at once."""
+    if kind == "frame":
+        trace = np.einsum("nij,nij->n", references, values)  # tr(ref · valueᵀ)
+        return np.degrees(np.arccos(np.clip(0.5 * (trace - 1.0), -1.0, 1.0)))
+    return np.degrees(np.arccos(np.clip(np.einsum("ni,ni->n", values, references), -1.0, 1.0)))
+
+
 def _angular_rates(R: np.ndarray, times: np.ndarray) -> np.ndarray:
     """(T, 3) world angular velocity [rad/s] of a rotation sequence, by central differences."""
     out = np.zeros((R.shape[0], 3))

@@ -126,3 +126,26 @@ def test_a_segment_task_carries_every_declared_gain(robot: RobotModel) -> None:
     for seg in robot_segments(robot, spec, ["torso", "right_upper_arm"], {}):
         task = seg.make_task()
         assert (task.stiffness[0], task.damping[0], task.weight, task.max_error) == (12.0, 3.0, 7.0, 0.2), seg.name
+
+
+def test_vectorised_segment_sampling_and_errors_equal_the_per_tick_ones() -> None:
+    """The post-run path (all ticks at once) samples and compares segments as the per-tick path does, between
+    frames, on frames and outside the recording."""
+    from pathlib import Path
+
+    from mcret.motion.files import read_motion
+    from mcret.motion.segments import sample_values, segment_errors_deg
+
+    motion = read_motion(Path(__file__).parents[1] / "scenarios" / "motions" / "hands_free.mvnx")
+    refs = SegmentReferences(motion, hip_heading(motion, "RightUpperLeg", "LeftUpperLeg"), SmoothingSpec())
+    rng = np.random.default_rng(3)
+    times = np.concatenate([rng.uniform(-0.5, motion.duration + 0.5, 40), motion.times[:5]])
+    for name in refs.names:
+        many = sample_values(refs, name, times)
+        one = np.array([refs.sample(name, float(t))[0] for t in times])
+        np.testing.assert_allclose(many, one, atol=1e-9)
+        kind = refs.tracks[name].kind
+        shifted = np.roll(one, 1, axis=0)
+        np.testing.assert_allclose(segment_errors_deg(kind, shifted, one),
+                                   [segment_error_deg(kind, a, b) for a, b in zip(shifted, one, strict=True)],
+                                   atol=1e-5)
