@@ -43,6 +43,21 @@ def _bench(args: argparse.Namespace) -> int:
 
     if args.suite == "robustness":
         return _bench_robustness(args)
+    if args.suite == "batch":
+        from mcret.benchmarks import batch as batch_bench
+
+        counts = [int(x) for x in args.batch_workers.split(",")]
+        result = batch_bench.run(counts, repeat=args.repeat)
+        if args.json:
+            print(json.dumps(result, indent=2))
+            return EXIT_OK
+        for n, r in result["runs"].items():
+            print(f"batch on {n} worker(s): {r['items']} items ({r['failed']} failed), {r['motion_frames']} motion "
+                  f"frames in {r['wall_s']:.1f} s: {r['frames_per_s']:.0f} frames/s, "
+                  f"{r['frames_per_s_per_worker']:.0f} per worker")
+        for n, x in result.get("speedup", {}).items():
+            print(f"speed-up on {n} worker(s): {x:.2f}x")
+        return EXIT_OK
 
     only = args.only.split(",") if args.only else None
     if only:
@@ -117,9 +132,10 @@ def _batch(args: argparse.Namespace) -> int:
         print(f"  {r.name}: {r.result} (exit {r.exit_code}) — {r.reason}")
     summary = json.loads((Path(args.out) / "batch.json").read_text())
     if summary["frames_per_second"]:
-        print(f"  {summary['robot_frames']} robot frames, {summary['motion_seconds']:.1f} motion s in "
+        print(f"  {summary['motion_frames']} motion frames ({summary['motion_seconds']:.1f} s of motion) in "
               f"{summary['wall_seconds']:.1f} s wall on {summary['workers']} worker(s): "
-              f"{summary['frames_per_second']:.0f} frames/s, {summary['frames_per_second_per_worker']:.0f} per worker")
+              f"{summary['frames_per_second']:.0f} motion frames/s, {summary['frames_per_second_per_worker']:.0f} "
+              "per worker")
     print(f"  index: {Path(args.out) / 'index.csv'}")
     return EXIT_OK if not report.failed and not report.interrupted else EXIT_RUN_FAILED
 
@@ -378,9 +394,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="time the whole-body QP per control tick (qp), or run the robustness "
                            "benchmark (robustness)")
-    bench.add_argument("suite", nargs="?", default="qp", choices=["qp", "robustness"],
-                       help="qp (default): per-tick QP timings; robustness: generated untuned scenarios and the "
-                       "real recordings on PyBullet and the kinematic backend")
+    bench.add_argument("suite", nargs="?", default="qp", choices=["qp", "robustness", "batch"],
+                       help="qp (default): per-tick QP timings; batch: kinematic batch throughput; robustness: "
+                       "generated untuned scenarios and the real recordings on PyBullet and the kinematic backend")
     bench.add_argument("--variants", type=int, default=30, help="robustness: generated scenarios (default 30)")
     bench.add_argument("--seed", type=int, default=2016, help="robustness: generator seed")
     bench.add_argument("--workers", type=int, default=2, help="robustness: runs in parallel (default 2)")
@@ -390,6 +406,8 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--ticks", type=int, default=2000, help="timed ticks per problem (default 2000)")
     bench.add_argument("--warmup", type=int, default=100, help="untimed ticks first (default 100)")
     bench.add_argument("--only", default="", help="comma-separated problems to run")
+    bench.add_argument("--batch-workers", default="1,2", help="batch: worker counts to run (default 1,2)")
+    bench.add_argument("--repeat", type=int, default=2, help="batch: times each recording is in the batch")
     bench.add_argument("--scaling", action="store_true", help="qp: also time the dynamic tick against the number of "
                        "contacts (2, 4, 6) and of collision pairs (0, 10, 40, 100)")
     bench.add_argument("--peers", metavar="SCRIPT", help="qp: run the peer baselines script first (its JSON lines, "

@@ -75,6 +75,7 @@ class ItemResult:
     folder: str
     motion_seconds: float = 0.0  # duration of the robot motion written [s]
     frames: int = 0  # frames of the robot-motion file
+    motion_frames: int = 0  # frames of the human motion retargeted
     wall_seconds: float = 0.0
     metrics: dict[str, float | None] = field(default_factory=dict)
 
@@ -126,6 +127,7 @@ def run_item(spec: ItemSpec) -> ItemResult:
             dt = round(1.0 / loaded.motion.rate, 9)  # (a control period only: nothing else depends on it)
             loaded.scenario = loaded.scenario.model_copy(update={"dt": dt})
             scenario_path.write_text(yaml.safe_dump(dict(spec.scenario, dt=dt), sort_keys=False))
+        result.motion_frames = int(loaded.motion.times.size) if loaded.motion is not None else 0
         run = run_scenario(loaded, RunOptions(out=folder / "run", progress=False))
         summary = run.summary
         result.result = "success" if run.exit_code == EXIT_OK else "failed"

@@ -25,8 +25,8 @@ from mcret.batch.items import ItemResult, ItemSpec, deep_merge, previous_result,
 from mcret.errors import InputError
 
 MOTION_SUFFIXES = {".bvh", ".mvnx"}
-INDEX_COLUMNS = ["name", "motion", "result", "exit_code", "reason", "frames", "motion_seconds", "wall_seconds",
-                 "hash", "folder"]
+INDEX_COLUMNS = ["name", "motion", "result", "exit_code", "reason", "motion_frames", "frames", "motion_seconds",
+                 "wall_seconds", "hash", "folder"]
 
 
 @dataclass
@@ -57,6 +57,7 @@ class BatchReport:
     """What a batch did."""
 
     results: list[ItemResult] = field(default_factory=list)
+    resumed: list[ItemResult] = field(default_factory=list)  # the results taken from an earlier batch
     skipped: int = 0
     interrupted: bool = False
     wall_seconds: float = 0.0
@@ -161,6 +162,13 @@ def build_items(template_path: Path, motions: list[str], options: BatchOptions) 
     return specs
 
 
+def _size(path: str) -> int:
+    try:
+        return os.path.getsize(path)
+    except OSError:
+        return 0
+
+
 def _execute_local(todo: list[ItemSpec], workers: int) -> Iterator[ItemResult]:
     """Run items on a process pool (in this process when one worker), yielding results as they finish."""
     if workers <= 1:
@@ -170,8 +178,15 @@ def _execute_local(todo: list[ItemSpec], workers: int) -> Iterator[ItemResult]:
     import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        pending = {pool.submit(run_item, spec) for spec in todo}
+    # fork where there is one: the workers start with this process's modules imported (a spawned worker
+    # spends ~1 s importing them); the longest motions first, so that the last items do not run alone
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    if method == "fork":
+        import mcret.app.runner
+        import mcret.scenario.loader  # noqa: F401
+    order = sorted(todo, key=lambda spec: -_size(spec.motion))
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context(method)) as pool:
+        pending = {pool.submit(run_item, spec) for spec in order}
         try:
             while pending:
                 done, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -253,6 +268,7 @@ def run_batch(template: Path, motions: list[str], options: BatchOptions) -> Batc
         earlier = previous_result(Path(spec.folder), spec.content_hash()) if options.resume else None
         if earlier is not None:
             report.results.append(earlier)
+            report.resumed.append(earlier)
             report.skipped += 1
         else:
             todo.append(spec)
@@ -296,13 +312,15 @@ def write_index(out: Path, report: BatchReport) -> None:
         pass
     else:
         pq.write_table(pa.Table.from_pylist(rows), out / "index.parquet")
-    ran = [r for r in report.results if r.wall_seconds > 0]
-    frames = sum(r.frames for r in ran)
+    resumed = {id(r) for r in report.resumed}
+    ran = [r for r in report.results if r.wall_seconds > 0 and id(r) not in resumed]
+    frames = sum(r.motion_frames for r in ran)
     summary = {
         "items": len(report.results), "succeeded": sum(r.result == "success" for r in report.results),
         "failed": len(report.failed), "skipped_resumed": report.skipped, "interrupted": report.interrupted,
         "wall_seconds": report.wall_seconds, "workers": report.workers,
-        "robot_frames": frames, "motion_seconds": sum(r.motion_seconds for r in ran),
+        "motion_frames": frames, "robot_frames": sum(r.frames for r in ran),
+        "motion_seconds": sum(r.motion_seconds for r in ran),
         "frames_per_second": frames / report.wall_seconds if report.wall_seconds > 0 else None,
         "frames_per_second_per_worker": (frames / report.wall_seconds / report.workers
                                          if report.wall_seconds > 0 else None),
