@@ -69,7 +69,7 @@ class ItemResult:
     name: str
     motion: str
     hash: str
-    result: str  # success, failed, bad_input, error
+    result: str  # success, failed, bad_input, error (interrupted: not done)
     exit_code: int
     reason: str | None
     folder: str
@@ -130,6 +130,10 @@ def run_item(spec: ItemSpec) -> ItemResult:
         result.motion_frames = int(loaded.motion.times.size) if loaded.motion is not None else 0
         run = run_scenario(loaded, RunOptions(out=folder / "run", progress=False))
         summary = run.summary
+        if summary.get("result") == "interrupted":  # Ctrl-C reached this run: the batch stops, this item is not done
+            result.result, result.reason = "interrupted", summary.get("reason")
+            (folder / ITEM_FILE).write_text(json.dumps(result.to_json(), indent=2, default=_jsonable) + "\n")
+            raise KeyboardInterrupt
         result.result = "success" if run.exit_code == EXIT_OK else "failed"
         result.exit_code = run.exit_code
         result.reason = summary.get("reason")
