@@ -42,9 +42,11 @@ class Task(ABC):
     def __init__(self, name: str, dim: int, *, stiffness: float | np.ndarray = 1.0,
                  damping: float | np.ndarray | None = None, weight: float = 1.0,
                  dim_weights: np.ndarray | list[float] | None = None, max_error: float | None = None,
-                 target_size: int = 0) -> None:
+                 target_shape: tuple[int, ...] = (0,)) -> None:
         self.name = name
         self.dim = dim
+        target_size = int(np.prod(target_shape))
+        self._target_shape = target_shape
         self.params = np.zeros(2 + 5 * dim + target_size + self.extra_size)
         views = [self.params[2 + i * dim:2 + (i + 1) * dim] for i in range(5)]
         self._K, self._D, self._omega, self._ref_v, self._ref_a = views
@@ -77,6 +79,15 @@ class Task(ABC):
     @max_error.setter
     def max_error(self, value: float | None) -> None:
         self.params[1] = np.inf if value is None else float(value)
+
+    @property
+    def target(self) -> np.ndarray:
+        """The task's reference (a view into the parameter block; its shape is the task's)."""
+        return self._target_block.reshape(self._target_shape)
+
+    @target.setter
+    def target(self, value: np.ndarray) -> None:
+        self._target_block.reshape(self._target_shape)[...] = value
 
     @property
     def stiffness(self) -> np.ndarray:

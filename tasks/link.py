@@ -25,7 +25,7 @@ class PositionTask(Task):
     """
 
     def __init__(self, name: str, frame_id: int, *, relative_to: int | None = None, **kw: Any) -> None:
-        super().__init__(name, 3, target_size=3, **kw)
+        super().__init__(name, 3, target_shape=(3,), **kw)
         self.frame_id = frame_id
         self.relative_to = relative_to
 
@@ -38,14 +38,6 @@ class PositionTask(Task):
         """The frames the compiled kernel reads: the frame, and the base frame (or -1)."""
         return self.frame_id, -1 if self.relative_to is None else self.relative_to
 
-    @property
-    def target(self) -> np.ndarray:
-        """Reference position [m] (world or base coordinates)."""
-        return self._target_block
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target_block[:] = value
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
                    acceleration: np.ndarray | None = None) -> None:
@@ -108,19 +100,11 @@ class OrientationTask(Task):
     kind = 2
 
     def __init__(self, name: str, frame_id: int, **kw: Any) -> None:
-        super().__init__(name, 3, target_size=9, **kw)
+        super().__init__(name, 3, target_shape=(3, 3), **kw)
         self.frame_id = frame_id
         self.frames = (frame_id, -1)
         self.target = np.eye(3)
 
-    @property
-    def target(self) -> np.ndarray:
-        """Reference rotation matrix (world)."""
-        return self._target_block.reshape(3, 3)
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target_block.reshape(3, 3)[:] = value
 
     def set_target(self, rotation: np.ndarray, angular_velocity: np.ndarray | None = None,
                    angular_acceleration: np.ndarray | None = None) -> None:
@@ -216,19 +200,11 @@ class DirectionTask(Task):
     kind = 4
 
     def __init__(self, name: str, frame_a: int, frame_b: int, **kw: Any) -> None:
-        super().__init__(name, 3, target_size=3, **kw)
+        super().__init__(name, 3, target_shape=(3,), **kw)
         self.frame_a, self.frame_b = frame_a, frame_b
         self.frames = (frame_a, frame_b)
         self.target = np.array([0.0, 0.0, -1.0])
 
-    @property
-    def target(self) -> np.ndarray:
-        """Reference unit direction (world)."""
-        return self._target_block
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target_block[:] = value
 
     def set_target(self, direction: np.ndarray, rate: np.ndarray | None = None) -> None:
         """Reference direction (normalised here) and its rate u̇_ref [1/s]."""

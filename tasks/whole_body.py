@@ -18,16 +18,8 @@ class CoMTask(Task):
 
     def __init__(self, name: str, *, axes: Literal["xy", "xyz"] = "xy", **kw: Any) -> None:
         self.rows = [0, 1] if axes == "xy" else [0, 1, 2]
-        super().__init__(name, len(self.rows), target_size=len(self.rows), **kw)
+        super().__init__(name, len(self.rows), target_shape=(len(self.rows),), **kw)
 
-    @property
-    def target(self) -> np.ndarray:
-        """CoM target [m] (its first ``dim`` axes)."""
-        return self._target_block
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target_block[:] = value
 
     def set_target(self, position: np.ndarray, velocity: np.ndarray | None = None,
                    acceleration: np.ndarray | None = None) -> None:
@@ -62,18 +54,10 @@ class PostureTask(Task):
     frames = (-1, -1)
 
     def __init__(self, name: str, nv: int, target: np.ndarray, **kw: Any) -> None:
-        super().__init__(name, nv - 6, target_size=nv - 6, **kw)
+        super().__init__(name, nv - 6, target_shape=(nv - 6,), **kw)
         self._J = np.hstack([np.zeros((nv - 6, 6)), np.eye(nv - 6)])
         self.target = np.asarray(target, dtype=float)[-(nv - 6):]
 
-    @property
-    def target(self) -> np.ndarray:
-        """Target actuated joint values [rad]."""
-        return self._target_block
-
-    @target.setter
-    def target(self, value: np.ndarray) -> None:
-        self._target_block[:] = value
 
     def set_target(self, joints: np.ndarray) -> None:
         """Target joint values (na,) [rad] or a full configuration (its actuated part is used)."""
