@@ -9,6 +9,7 @@ import argparse
 import json
 import pathlib
 import sys
+from typing import Any
 
 from mcret.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, McretError
 
@@ -68,21 +69,29 @@ def _bench(args: argparse.Namespace) -> int:
             return EXIT_BAD_INPUT
     peers: list[dict[str, object]] = []
     rounds: list[dict[str, object]] = []
-    for _ in range(max(1, args.rounds) if args.peers else 1):  # peers, then mcret, in turn: one ratio per round
+    results: dict[str, object] = {}
+    for k in range(max(1, args.rounds) if args.peers else 1):
+        # with peers, a round runs them and mcret's three problems back to back, in turns (peers first in odd
+        # rounds, mcret first in even ones): the shared machine's speed drifts under a sustained load
         if args.peers:
             from mcret.benchmarks.peers import ratios, run_peers
 
-            try:
-                peers = run_peers(args.peers, args.ticks)
-            except (OSError, ValueError) as exc:
-                print(f"mcret bench: --peers {args.peers}: {exc}", file=sys.stderr)
-                return EXIT_BAD_INPUT
-        results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
-                         with_scaling=args.scaling)
-        if peers:
-            rounds.append({"peers": peers, "ratios": ratios(results, peers),
-                           **{k: v for k, v in results.items() if k in ("kinematic", "dynamic_2_contacts",
-                                                                          "dynamic_4_contacts")}})
+            mine: dict[str, object] = {}
+            for part in (("peers", "mcret") if k % 2 == 0 else ("mcret", "peers")):
+                if part == "mcret":
+                    mine = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
+                                  variants=False)
+                    continue
+                try:
+                    peers = run_peers(args.peers, args.ticks)
+                except (OSError, ValueError) as exc:
+                    print(f"mcret bench: --peers {args.peers}: {exc}", file=sys.stderr)
+                    return EXIT_BAD_INPUT
+            rounds.append({"peers": peers, "ratios": ratios(mine, peers),
+                           **{key: v for key, v in mine.items() if key in ("kinematic", "dynamic_2_contacts",
+                                                                           "dynamic_4_contacts")}})
+    results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
+                     with_scaling=args.scaling)
     if rounds:
         from mcret.benchmarks.peers import median_ratios
 
@@ -92,9 +101,9 @@ def _bench(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(results, indent=2))
         return EXIT_OK
-    for name in [n for n in results if isinstance(results[n], dict) and "parts" in results[n]]:
-        r = results[name]
-        assert isinstance(r, dict)
+    for name, r in results.items():
+        if not (isinstance(r, dict) and "parts" in r):
+            continue
         parts = r["parts"]
         solves = r["solves"]
         print(f"{name:32s} median {r['median_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  "
@@ -106,10 +115,15 @@ def _bench(args: argparse.Namespace) -> int:
         for axis, label in (("contacts", "contacts"), ("pairs", "collision pairs")):
             row = ", ".join(f"{k}: {v['median_ms']:.3f} ms" for k, v in scaled[axis].items())
             print(f"scaling with {label:16s} {row}")
-    for peer in peers:
-        print(f"peer {peer['peer']} {peer['solver']}: median {peer['median_ms']:.3f} ms, p99 {peer['p99_ms']:.3f} ms")
-    for line in results.get("ratios", []):
-        print(f"ratio {line['problem']} / {line['peer']}: {line['ratio']:.2f}x (goal <= {line['goal']:.1f}x)")
+    for i, rnd in enumerate(rounds):
+        lines: list[dict[str, Any]] = rnd["ratios"]  # type: ignore[assignment]
+        peers_of: list[dict[str, Any]] = rnd["peers"]  # type: ignore[assignment]
+        print(f"round {i + 1}: " + ", ".join(f"{p['solver']} {p['median_ms']:.3f} ms" for p in peers_of) + "; "
+              + ", ".join(f"{x['problem']}/{x['peer'].split()[-1]} {x['ratio']:.2f}x" for x in lines))
+    medians: list[dict[str, Any]] = results.get("ratios", [])  # type: ignore[assignment]
+    for line in medians:
+        print(f"ratio {line['problem']} / {line['peer']}: median {line['ratio']:.2f}x over {line['rounds']} "
+              f"round(s) (goal <= {line['goal']:.1f}x{', met' if line['met'] else ', NOT met'})")
     return EXIT_OK
 
 

@@ -274,12 +274,13 @@ PROBLEMS: dict[str, Callable[..., Timings]] = {"kinematic": kinematic, "dynamic_
 
 
 def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
-        only: list[str] | None = None, with_scaling: bool = False) -> dict[str, object]:
+        only: list[str] | None = None, with_scaling: bool = False, variants: bool = True) -> dict[str, object]:
     """Run the benchmark problems and return their timing summaries (milliseconds).
 
     Each problem runs as the controller runs by default (``reduced`` formulation, active-set shortcut);
     ``<name>/proxsuite_only`` entries give the same problem with proxsuite solving every tick, and
-    ``<name>/nullspace`` entries the dynamic problems with the contact constraints eliminated.
+    ``<name>/nullspace`` entries the dynamic problems with the contact constraints eliminated (both left out
+    with ``variants=False``).
     """
     robot = load_robot(robot_name)
     results: dict[str, object] = {
@@ -290,6 +291,8 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         if only and name not in only:
             continue
         results[name] = fn(robot, ticks, warmup).summary()
+        if not variants:
+            continue
         results[f"{name}/proxsuite_only"] = fn(robot, ticks, warmup, hot_start=False).summary()
         if name.startswith("dynamic"):
             results[f"{name}/nullspace"] = fn(robot, ticks, warmup, "nullspace").summary()
