@@ -39,7 +39,12 @@ class UnknownNameError(InputError):
         self.kind = kind
         self.name = name
         self.suggestions = closest_names(name, candidates)
-        hint = f"; closest valid names: {', '.join(self.suggestions)}" if self.suggestions else ""
+        if self.suggestions:
+            hint = f"; closest valid names: {', '.join(self.suggestions)}"
+        elif 0 < len(candidates) <= 30:  # nothing close: all of them, when they are few
+            hint = f"; valid names: {', '.join(candidates)}"
+        else:
+            hint = ""
         super().__init__(f"unknown {kind} {name!r}{hint}")
 
 

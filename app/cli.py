@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import pathlib
 import sys
 from typing import Any
@@ -204,15 +205,24 @@ def _validate(args: argparse.Namespace) -> int:
     from mcret.scenario.advice import warnings
     from mcret.scenario.loader import load_scenario
 
-    for path in args.scenarios:
-        loaded = load_scenario(path)
-        robot = RobotModel(loaded.robot_module, source_dir=loaded.path.parent)
-        compile_scenario(loaded, robot.joint_names)  # its states: and transitions: blocks
+    bad = 0
+    for path in args.scenarios:  # every file, each with every problem it has
+        try:
+            loaded = load_scenario(path)
+            robot = RobotModel(loaded.robot_module, source_dir=loaded.path.parent)
+            compile_scenario(loaded, robot.joint_names)  # its states: and transitions: blocks
+        except McretError as exc:
+            print(f"mcret: {exc}", file=sys.stderr)
+            print(f"{path}: invalid")
+            bad += 1
+            continue
         found = warnings(loaded, robot)
         for line in found:
             print(line)
         print(f"{path}: ok" + (f" ({len(found)} warning{'s' if len(found) != 1 else ''})" if found else ""))
-    return EXIT_OK
+    if len(args.scenarios) > 1:
+        print(f"{len(args.scenarios) - bad} of {len(args.scenarios)} scenario files valid")
+    return EXIT_BAD_INPUT if bad else EXIT_OK
 
 
 def _schema(args: argparse.Namespace) -> int:
@@ -402,9 +412,19 @@ def _demo_motions(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("mcret")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        return "(not installed)"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every ``mcret`` sub-command."""
     parser = argparse.ArgumentParser(prog="mcret", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"mcret {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     bench = sub.add_parser("bench", help="time the whole-body QP per control tick (qp), or run the robustness "
                            "benchmark (robustness)")
@@ -541,6 +561,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         code: int = args.func(args)
+    except BrokenPipeError:  # the reader went away (`mcret schema | head`): not an error of ours
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())  # (so that the interpreter's final flush does not raise again)
+        return EXIT_OK
     except McretError as exc:
         print(f"mcret: {exc}", file=sys.stderr)
         return exc.exit_code

@@ -73,6 +73,11 @@ class PybulletBackend:
 
         if control not in ("torque", "position"):
             raise InputError(f"pybullet control must be 'torque' or 'position', got {control!r}")
+        if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
+                                                              or os.environ.get("WAYLAND_DISPLAY")):
+            # PyBullet's GUI would end the process from C (no X server), before anything is written
+            raise InputError("--gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: run without "
+                             "--gui (headless), or under a virtual display (xvfb-run mcret run ... --gui)")
         self.p = pybullet
         self.physics_dt, self.control, self.kp, self.kd, self.gui = physics_dt, control, kp, kd, gui
         # torque control closes the loop on the measured state; joint servos follow the QP's own

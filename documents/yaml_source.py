@@ -101,6 +101,11 @@ def load_document(path: str | Path) -> Document:
         raise InputError(f"{p}: cannot read: {exc}") from None
     try:
         node = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.reader.ReaderError as exc:  # a character YAML does not allow (a NUL byte, a control code)
+        line = text.count("\n", 0, exc.position) + 1
+        column = exc.position - (text.rfind("\n", 0, exc.position) + 1) + 1
+        raise InputError(f"{p}:{line}:{column}: invalid YAML: character {exc.character:#06x} is not allowed in a "
+                         "YAML file (is this a binary or a motion file?)") from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark
         where = f"{mark.line + 1}:{mark.column + 1}" if mark is not None else "1:1"
@@ -157,7 +162,24 @@ def _model_at(model: type[BaseModel], loc: Loc) -> type[BaseModel] | None:
             break
     if isinstance(current, type) and issubclass(current, BaseModel):
         return current
-    return None
+    models = [a for a in typing.get_args(current) if isinstance(a, type) and issubclass(a, BaseModel)]
+    return models[0] if len(models) == 1 else None  # a model-or-name union (``gains: Gains | str``): the model
+
+
+_SCALAR_TAGS = {"str", "int", "float", "bool"}
+
+
+def _union_noise(errors: list[Any]) -> set[int]:
+    """Errors of a union's scalar branch (``gains.str``: "should be a valid string") given for a mapping or
+    list that another branch of the same union explains better: left out of the messages."""
+    noisy: set[int] = set()
+    for i, err in enumerate(errors):
+        loc = tuple(err["loc"])
+        if loc and str(loc[-1]) in _SCALAR_TAGS and isinstance(err.get("input"), dict | list):
+            prefix = loc[:-1]
+            if any(j != i and tuple(other["loc"])[:len(prefix)] == prefix for j, other in enumerate(errors)):
+                noisy.add(i)
+    return noisy
 
 
 def format_location(loc: Loc) -> str:
@@ -189,7 +211,11 @@ def _data_path(data: Any, loc: tuple[Any, ...]) -> Loc:
 def validation_messages(doc: Document, model: type[BaseModel], exc: ValidationError) -> list[str]:
     """One ``file:line:col: path: message`` string per pydantic error."""
     messages: list[str] = []
-    for err in exc.errors(include_url=False):
+    errors = exc.errors(include_url=False)
+    noise = _union_noise(errors)
+    for k, err in enumerate(errors):
+        if k in noise:
+            continue
         loc = _data_path(doc.data, tuple(err["loc"]))
         kind = err["type"]
         msg = err["msg"]

@@ -422,6 +422,11 @@ def load_scenario(path: str | Path) -> LoadedScenario:
     Raises:
         InputError: every problem at once, each as ``file:line:col: path: message``.
     """
+    suffix = Path(path).suffix.lower()
+    if suffix in (".mvnx", ".bvh"):
+        raise InputError(f"{path}: this is a motion file ({suffix[1:].upper()}), not a scenario: give a scenario "
+                         "YAML file that names it under `motion: {type: file, file: ...}` (e.g. scenarios/table.yaml; "
+                         "`mcret batch TEMPLATE.yaml MOTIONS...` runs motion files through a template)")
     doc = config.load_document(path)
     scenario = config.parse(Scenario, doc)
     try:
