@@ -530,7 +530,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     report = sub.add_parser("report", help="figures, an HTML page and a video of a run folder")
     report.add_argument("run_dir", help="a run folder (runs/<scenario>-<time>)")
-    report.add_argument("--video", help="also replay the run headless into an animated GIF (OUT.gif)")
+    report.add_argument("--video", help="also replay the run headless into a video: OUT.mp4 (H.264) or OUT.gif")
     report.set_defaults(func=_report)
 
     demo = sub.add_parser("demo-motions", help="write the demo human motions (MVNX + BVH)")

@@ -9,7 +9,7 @@ Everything is drawn from the run folder (``log.npz``, ``summary.json``, ``scenar
 - ``task_errors.png`` — tracking error of every link while it tracks;
 - ``timing.png`` — histograms of the per-tick times (update, build, solve, backend, whole tick);
 - ``report.html`` — the figures and the metrics table;
-- ``--video OUT.gif`` — the run replayed headless in PyBullet (TinyRenderer), ~30 fps, the human
+- ``--video OUT.mp4`` (H.264) or ``OUT.gif`` — the run replayed headless in PyBullet (TinyRenderer), ~30 fps, the human
   reference drawn as red spheres next to the robot's hands.
 """
 
@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import html
 import json
+import os
 from pathlib import Path
 from typing import Any
 
@@ -200,10 +201,15 @@ def html_page(run_dir: str | Path, images: list[Path], video: Path | None = None
     table = "\n".join(f"<tr><th>{html.escape(a)}</th><td>{html.escape(b)}</td></tr>" for a, b in rows)
     figs = "\n".join(f'<figure><img src="{p.name}" alt="{p.stem}"><figcaption>{p.stem}</figcaption></figure>'
                      for p in images)
-    vid = f'<figure><img src="{video.name}" alt="video"><figcaption>replay</figcaption></figure>' if video else ""
+    vid = ""
+    if video is not None:  # linked from the page wherever --video wrote it
+        src = html.escape(os.path.relpath(Path(video).resolve(), folder.resolve()))
+        tag = (f'<video controls loop src="{src}"></video>' if Path(video).suffix.lower() == ".mp4"
+               else f'<img src="{src}" alt="video">')
+        vid = f"<figure>{tag}<figcaption>replay</figcaption></figure>"
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(str(summary.get('scenario')))}"
             "</title><style>body{font-family:sans-serif;max-width:1100px;margin:auto}th{text-align:left;"
-            "padding-right:1em}img{max-width:100%}</style></head><body>"
+            "padding-right:1em}img,video{max-width:100%}</style></head><body>"
             f"<h1>{html.escape(str(summary.get('scenario')))} — {html.escape(str(summary.get('result')))}</h1>"
             f"<table>{table}</table>{vid}{figs}</body></html>")
     path = folder / "report.html"
@@ -211,8 +217,16 @@ def html_page(run_dir: str | Path, images: list[Path], video: Path | None = None
     return path
 
 
-def video(run_dir: str | Path, out: str | Path, fps: float = 30.0, size: tuple[int, int] = (480, 360)) -> Path:
-    """Replay the run's configurations headless in PyBullet (TinyRenderer) into an animated GIF."""
+VIDEO_FORMATS = (".mp4", ".gif")
+
+
+def video(run_dir: str | Path, out: str | Path, fps: float = 30.0, size: tuple[int, int] = (480, 360),
+          progress: bool = True) -> Path:
+    """Replay the run's configurations headless in PyBullet (TinyRenderer) into an H.264 MP4 (the ffmpeg of
+    imageio-ffmpeg's wheel) or, for ``.gif``, an animated GIF; progress lines on stderr every 5 s."""
+    import sys
+    import time as clock
+
     from PIL import Image
 
     from mcret.backends.pybullet import PybulletBackend
@@ -222,8 +236,8 @@ def video(run_dir: str | Path, out: str | Path, fps: float = 30.0, size: tuple[i
 
     folder = Path(run_dir)
     target = Path(out)
-    if target.suffix.lower() != ".gif":
-        raise InputError(f"{target}: the video is written as an animated GIF (.gif)")
+    if target.suffix.lower() not in VIDEO_FORMATS:
+        raise InputError(f"{target}: the video is written as MP4 (.mp4, H.264) or an animated GIF (.gif)")
     _, log, scenario = _load(folder)
     robot: RobotModel = load_robot(scenario.get("robot", "jvrc1"))
     scene = build_scene(Scenario.model_validate(scenario))
@@ -240,19 +254,37 @@ def video(run_dir: str | Path, out: str | Path, fps: float = 30.0, size: tuple[i
         proj = p.computeProjectionMatrixFOV(fov=45, aspect=size[0] / size[1], nearVal=0.05, farVal=10,
                                             physicsClientId=cid)
         time = log["time"]
-        frames = []
-        for t in np.arange(time[0], time[-1], 1.0 / fps):
+        frames: list[np.ndarray] = []
+        stamps = np.arange(time[0], time[-1], 1.0 / fps)
+        last = start = clock.perf_counter()
+        for n, t in enumerate(stamps):
+            if progress and clock.perf_counter() - last >= 5.0:
+                last = clock.perf_counter()
+                rate = n / (last - start)
+                print(f"mcret report: video frame {n}/{stamps.size}, ETA {(stamps.size - n) / rate:.0f} s",
+                      file=sys.stderr, flush=True)
             k = int(np.searchsorted(time, t))
             sim.hold(log["q"][k], np.zeros(robot.nv))
             for i, uid in enumerate(markers):
                 p.resetBasePositionAndOrientation(uid, list(log["link_ref"][k, i]), [0, 0, 0, 1], physicsClientId=cid)
             _, _, rgb, _, _ = p.getCameraImage(size[0], size[1], view, proj, renderer=p.ER_TINY_RENDERER,
                                                physicsClientId=cid)
-            frames.append(Image.fromarray(np.asarray(rgb, dtype=np.uint8).reshape(size[1], size[0], 4)[:, :, :3])
-                          .convert("P", palette=Image.Palette.ADAPTIVE))
+            frames.append(np.asarray(rgb, dtype=np.uint8).reshape(size[1], size[0], 4)[:, :, :3].copy())
     finally:
         sim.close()
-    frames[0].save(target, save_all=True, append_images=frames[1:], duration=int(1000 / fps), loop=0)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    if target.suffix.lower() == ".gif":
+        images = [Image.fromarray(f).convert("P", palette=Image.Palette.ADAPTIVE) for f in frames]
+        images[0].save(target, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+        return target
+    import imageio_ffmpeg
+
+    writer = imageio_ffmpeg.write_frames(str(target), size, fps=fps, codec="libx264", pix_fmt_in="rgb24",
+                                         pix_fmt_out="yuv420p", quality=7, macro_block_size=1)
+    writer.send(None)  # start ffmpeg
+    for frame in frames:
+        writer.send(np.ascontiguousarray(frame))
+    writer.close()
     return target
 
 

@@ -165,6 +165,24 @@ def test_report_figures_page_and_video(kinematic_run: Path, tmp_path: Path) -> N
     assert np.abs(first - last).mean() > 0.5  # the robot moved between the first and last frame
 
 
+def test_report_video_is_an_mp4_linked_from_the_page_wherever_it_is(kinematic_run: Path, tmp_path: Path) -> None:
+    """The default video format: an MP4 container (ftyp box) of H.264 frames, one per 1/30 s of the run, and the
+    HTML page links it by its path relative to the run folder even outside it."""
+    import imageio_ffmpeg
+
+    out = tmp_path / "elsewhere" / "replay.mp4"
+    assert main(["report", str(kinematic_run), "--video", str(out)]) == 0
+    head = out.read_bytes()[:12]
+    assert head[4:8] == b"ftyp"  # ISO base media file (MP4)
+    frames, _ = imageio_ffmpeg.count_frames_and_secs(str(out))
+    duration = _summary(kinematic_run)["control_time_s"]
+    assert abs(frames - duration * 30) <= 2
+    page = (kinematic_run / "report.html").read_text()
+    rel = os.path.relpath(out, kinematic_run)
+    assert f'<video controls loop src="{rel}">' in page and (kinematic_run / rel).resolve() == out.resolve()
+    assert main(["report", str(kinematic_run), "--video", str(tmp_path / "replay.avi")]) == 2
+
+
 def test_report_of_a_folder_that_is_not_a_run(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["report", str(tmp_path)]) == 2
     assert "not a run folder (missing summary.json, log.npz, scenario.yaml)" in capsys.readouterr().err
