@@ -40,9 +40,24 @@ def _load(run_dir: Path) -> tuple[dict[str, Any], dict[str, np.ndarray], dict[st
     return summary, log, scenario
 
 
-def _events(ax: Any, summary: dict[str, Any]) -> None:
+def _events(ax: Any, summary: dict[str, Any], link: str | None = None) -> None:
+    """Event lines (green: contact made, red: broken); only ``link``'s events when given."""
     for e in summary.get("events_executed", []):
-        ax.axvline(e["control_time"], color="tab:green" if e["type"] == "enter" else "tab:red", lw=0.8, alpha=0.7)
+        if link is None or e.get("link") == link:
+            ax.axvline(e["control_time"], color="tab:green" if e["type"] == "enter" else "tab:red", lw=0.8,
+                       alpha=0.7)
+
+
+def _put_down(ax: Any, time: np.ndarray, log: Any) -> None:
+    """Mark when the lifter put the robot on its feet (the measured pose then jumps to the ground)."""
+    if "on_lifter" not in log:
+        return
+    lifted = np.flatnonzero(log["on_lifter"] != 0)
+    if lifted.size and lifted[-1] + 1 < time.size:
+        t = time[lifted[-1] + 1]
+        ax.axvline(t, color="0.4", ls="--", lw=0.8)
+        ax.annotate("put down", (t, 1.0), xycoords=("data", "axes fraction"), fontsize=7, color="0.3",
+                    ha="left", va="top", xytext=(2, -2), textcoords="offset points")
 
 
 def _shade_contacts(ax: Any, time: np.ndarray, contact: np.ndarray) -> None:
@@ -89,7 +104,8 @@ def figures(run_dir: str | Path) -> list[Path]:
             _shade_contacts(ax, time, log["in_contact"][:, i])
             ax.plot(time, log["link_ref"][:, i, row], color="tab:red", lw=1.2, label="human (scaled)")
             ax.plot(time, log["link_pos"][:, i, row], color="tab:blue", lw=1.0, label="robot")
-            _events(ax, summary)
+            _events(ax, summary, names[i])  # this link's own contact changes
+            _put_down(ax, time, log)
             ax.set_ylabel(f"{axis} [m]")
             if row == 0:
                 ax.set_title(names[i])
@@ -146,7 +162,9 @@ def figures(run_dir: str | Path) -> list[Path]:
                          legend=7))
 
     fig, ax = plt.subplots(figsize=(9, 3.2), dpi=100)
-    top = max(1.0, float(np.percentile(log["tick_time"], 99.5)) * 1000) if "tick_time" in log else 10.0
+    # up to the slowest tick of any part, so that the histogram shows the whole range
+    keys = [k for k in ("update_time", "build_time", "solve_time", "backend_time", "tick_time") if k in log]
+    top = max([1.0, *(float(np.max(log[k])) * 1000 * 1.02 for k in keys)]) if keys else 10.0
     bins = [float(b) for b in np.linspace(0.0, top, 80)]
     for key in ("update_time", "build_time", "solve_time", "backend_time", "tick_time"):
         if key in log:

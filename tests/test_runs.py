@@ -266,3 +266,30 @@ def test_real_recordings_run_to_done_on_pybullet(tmp_path: Path, path: Path, req
         request.applymarker(pytest.mark.xfail(reason=TOO_FAST[path.stem], strict=True))
     assert all(d <= 0.02 for d in s["metrics"]["init"]["start_deviation_max_m"].values()), \
         s["metrics"]["init"]["start_deviation_max_m"]
+
+
+def test_fig4_draws_each_links_own_events_and_the_put_down() -> None:
+    """Each hand's subplot shows that hand's contact changes only, and the put-down is marked."""
+    from mcret.app.report import _events, _put_down
+
+    class Axes:
+        def __init__(self) -> None:
+            self.lines: list[float] = []
+
+        def axvline(self, x: float, **_: object) -> None:
+            self.lines.append(x)
+
+        def annotate(self, *_: object, **__: object) -> None:
+            pass
+
+    summary = {"events_executed": [{"link": "right_hand", "type": "enter", "control_time": 1.0},
+                                   {"link": "left_hand", "type": "enter", "control_time": 2.0},
+                                   {"link": "right_hand", "type": "leave", "control_time": 3.0}]}
+    right, left, every = Axes(), Axes(), Axes()
+    _events(right, summary, "right_hand")
+    _events(left, summary, "left_hand")
+    _events(every, summary)
+    assert right.lines == [1.0, 3.0] and left.lines == [2.0] and every.lines == [1.0, 2.0, 3.0]
+    marks = Axes()
+    _put_down(marks, np.arange(6) * 0.5, {"on_lifter": np.array([1, 1, 1, 0, 0, 0])})
+    assert marks.lines == [1.5]
