@@ -136,6 +136,7 @@ class Runner:
         self.q_cmd = self.ctx.state.q.copy()
         self.v_cmd = np.zeros(robot.nv)
         self.min_self_distance = math.inf
+        self.ticks_without_base_estimate = 0  # measurements without a floating-base estimate
         self.self_distance = math.nan  # this tick's smallest self-collision distance [m]
         self.unwanted: list[dict[str, Any]] = []
         self.max_tilt_deg = 0.0
@@ -173,6 +174,9 @@ class Runner:
             "verdict_to_exit_wall_s": self.verdict_to_exit,
             "unwanted_contacts": self.unwanted[:20], "unwanted_contact_count": len(self.unwanted),
             "min_self_collision_distance_m": None if math.isinf(self.min_self_distance) else self.min_self_distance,
+            "base_estimate": ("measured" if not self.ticks_without_base_estimate else
+                              f"the controller's own: the backend reported none in {self.ticks_without_base_estimate}"
+                              " ticks (falls and tilt are checked on the controller's base)"),
             "min_base_height_m": None if math.isinf(self.min_base_height) else self.min_base_height,
             "max_base_tilt_deg": self.max_tilt_deg,
             "qp_relaxed_ticks": ctx.stack.relaxed_ticks,
@@ -348,6 +352,9 @@ class Runner:
         while True:
             t0 = time.perf_counter()
             measured = backend.read() if not ctx.on_lifter else None
+            if measured is not None and not measured.base_measured:  # no estimate: the controller's own base
+                measured.q[:7], measured.v[:6] = self.q_cmd[:7], self.v_cmd[:6]
+                self.ticks_without_base_estimate += 1
             closed = measured is not None and getattr(backend, "closed_loop", True)
             q, v = (measured.q, measured.v) if closed and measured is not None else (self.q_cmd, self.v_cmd)
             ctx.state.update(q, v)

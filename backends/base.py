@@ -35,12 +35,18 @@ class ContactReading:
 
 @dataclass
 class BackendState:
-    """What the backend measures: time [s], configuration q (nq,), velocity v (nv,), contacts."""
+    """What the backend measures: time [s], configuration q (nq,), velocity v (nv,), contacts.
+
+    ``base_measured`` is False when the backend has no estimate of the floating base (a position-controlled
+    robot whose server reports zeros): q[:7] and v[:6] then mean nothing, and the runner uses the controller's
+    own base state in their place.
+    """
 
     time: float
     q: np.ndarray
     v: np.ndarray
     contacts: list[ContactReading] = field(default_factory=list)
+    base_measured: bool = True
 
 
 @dataclass

@@ -79,6 +79,8 @@ class McUdpBackend:
         self.received = 0
         self.sent = 0
         self.ignored = 0  # datagrams that were not a valid sensors message for our robot
+        self.answered_newer = 0  # controls that answered a message newer than the tick's read
+        self.no_base_estimate = 0  # sensors messages without a floating-base estimate
         self._answered = True  # no sensors message is waiting for its control
 
     # ------------------------------------------------------------------------------ connection
@@ -174,12 +176,43 @@ class McUdpBackend:
                 q[7 + i] = s.encoders[k]
                 if s.encoder_velocities.size == len(self.joints):
                     v[6 + i] = s.encoder_velocities[k]
-        return BackendState(time.perf_counter() - self.t0, q, v)
+        # a server without a floating-base estimate (mc_udp's dummy) reports exact zeros: not a base on the floor
+        estimate = np.concatenate([np.ravel(s.floating_base_position), np.ravel(s.floating_base_rpy),
+                                   np.ravel(s.floating_base_velocity)])
+        measured = bool(np.any(estimate != 0.0))
+        if not measured:
+            self.no_base_estimate += 1
+        return BackendState(time.perf_counter() - self.t0, q, v, base_measured=measured)
+
+    def _drain(self) -> None:
+        """Take the newest sensors message queued since the last read, without waiting: the server checks that a
+        control answers the last sensors id it sent, and the QP may have taken a period."""
+        assert self.sock is not None
+        self.sock.settimeout(0.0)
+        while True:
+            try:
+                data = self.sock.recv(65536)
+            except (BlockingIOError, TimeoutError):
+                return
+            except ConnectionRefusedError:
+                raise RunFailed(f"mcudp: {self.address[0]}:{self.address[1]} refused the connection") from None
+            try:
+                msg = decode_sensors(data)
+            except ProtocolError:
+                self.ignored += 1
+                continue
+            self.received += 1
+            if self.name_on_wire in msg:
+                if self.last is None or msg[self.name_on_wire].id != self.last.id:
+                    self.answered_newer += 1
+                self.last = msg[self.name_on_wire]
 
     def _send(self, q: np.ndarray, v: np.ndarray) -> None:
         """Answer the newest sensors message (waiting for one if the last was answered already)."""
         if self._answered:
             self._next()
+        else:
+            self._drain()
         assert self.sock is not None and self.last is not None
         desired = self._locked.copy()
         rate = np.zeros(len(self.joints))
@@ -214,4 +247,5 @@ class McUdpBackend:
     def stats(self) -> dict[str, object]:
         """Messages and safety-layer figures for the run summary."""
         return {"sensors_received": self.received, "controls_sent": self.sent, "datagrams_ignored": self.ignored,
+                "answered_a_newer_message": self.answered_newer, "ticks_without_base_estimate": self.no_base_estimate,
                 **self.safety.stats.as_dict()} if hasattr(self, "safety") else {}

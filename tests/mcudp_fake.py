@@ -1,6 +1,12 @@
 """A fake mc_udp server for loopback tests, written from the wire format in issue 7 (not from mcret's
 codec): Hello → one sensors message; Init → id reset to 0 and sensors every period; control messages are
-parsed, recorded, and the fake robot's encoders follow them (a perfect position servo)."""
+parsed, recorded, and the fake robot's encoders follow them (a perfect position servo).
+
+``dummy=True`` behaves as mc_udp's own dummy server was measured to (issue 18): Init restarts the ids at 1;
+sensors go to whoever sent the last datagram, every ``period`` of sleep plus its own work; 4 force sensors
+(rfsensor, lfsensor, rhsensor, lhsensor), a torque vector of 11 values beside the encoders, a floating-base
+position, orientation, velocity and acceleration of zeros (no estimate); each control's id is checked against
+the last sensors id sent (``id_mismatches``); a control naming an unknown robot in the first message aborts it."""
 
 from __future__ import annotations
 
@@ -79,6 +85,10 @@ class FakeMcUdpServer:
     handshake: list[str] = field(default_factory=list)  # "hello" / "init" in arrival order
     streaming: bool = True
     malformed: int = 0
+    dummy: bool = False
+    id_mismatches: int = 0
+    controls_checked: int = 0
+    aborted: bool = False
 
     def __post_init__(self) -> None:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -103,10 +113,18 @@ class FakeMcUdpServer:
 
     def sensors(self) -> bytes:
         n = len(self.encoders)
-        body = [_u64(1), _str(self.robot), _u64(self._id), _vec(self.encoders), _vec(np.zeros(n)), _vec(np.zeros(n)),
-                _u64(1), _str("RightFootForceSensor"), struct.pack("<6d", 0, 0, 300.0, 0, 0, 0)]
+        torques = np.zeros(11 if self.dummy else n)
+        if self.dummy:
+            forces = [_str(name) + struct.pack("<6d", 0, 0, 150.0 if "f" in name[1:] else 0.0, 0, 0, 0)
+                      for name in ("rfsensor", "lfsensor", "rhsensor", "lhsensor")]
+            base = (0.0, 0.0, 0.0)
+        else:
+            forces = [_str("RightFootForceSensor") + struct.pack("<6d", 0, 0, 300.0, 0, 0, 0)]
+            base = self.base_position
+        body = [_u64(1), _str(self.robot), _u64(self._id), _vec(self.encoders), _vec(np.zeros(n)), _vec(torques),
+                _u64(len(forces)), *forces]
         body += [struct.pack("<3d", 0, 0, 0), struct.pack("<3d", 0, 0, 0), struct.pack("<3d", 0, 0, 9.81),
-                 struct.pack("<3d", 0, 0, 0), struct.pack("<3d", *self.base_position), struct.pack("<3d", 0, 0, 0),
+                 struct.pack("<3d", 0, 0, 0), struct.pack("<3d", *base), struct.pack("<3d", 0, 0, 0),
                  struct.pack("<6d", *([0.0] * 6)), struct.pack("<6d", *([0.0] * 6))]
         return b"".join(body)
 
@@ -129,13 +147,21 @@ class FakeMcUdpServer:
             elif data == INIT:
                 self._client = addr
                 self.handshake.append("init")
-                self._id = 0
+                self._id = 1 if self.dummy else 0
                 self._initialized = True
                 next_tick = time.perf_counter()
             elif data:
+                if self.dummy:
+                    self._client = addr  # it answers whoever sent the last datagram
                 try:
                     for msg in parse_control(data):
+                        if self.dummy and not self.received and msg.robot != self.robot:
+                            self.aborted = True  # the dummy aborts on an unknown robot in the first control
+                            self._run = False
                         self.received.append(msg)
+                        if self.dummy:
+                            self.controls_checked += 1
+                            self.id_mismatches += msg.id != self._id - 1  # the last sensors id it sent
                         if msg.robot == self.robot and msg.encoders.size == self.encoders.size:
                             self.encoders = msg.encoders.copy()
                 except (struct.error, ValueError, UnicodeDecodeError):
@@ -144,6 +170,9 @@ class FakeMcUdpServer:
             if self._initialized and self.streaming and now >= next_tick:
                 self._send_sensors()
                 self._id += 1
-                next_tick += self.period
-                if next_tick < now - self.period:  # fell far behind: do not burst
-                    next_tick = now + self.period
+                if self.dummy:  # a sleep of one period after its own work: a little slower than 1/period
+                    next_tick = time.perf_counter() + self.period
+                else:
+                    next_tick += self.period
+                    if next_tick < now - self.period:  # fell far behind: do not burst
+                        next_tick = now + self.period

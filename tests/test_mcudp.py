@@ -203,3 +203,29 @@ def test_hands_free_run_through_mcudp(robot: RobotModel, server: FakeMcUdpServer
     enc = np.array([c.encoders for c in got])
     assert np.all(enc >= q_min - 1e-12) and np.all(enc <= q_max + 1e-12) and np.all(np.isfinite(enc))
     assert summary["backend_stats"]["controls_sent"] == len(got)
+
+
+def test_hands_free_against_a_server_that_behaves_as_mc_udps_dummy(robot: RobotModel, tmp_path: Path) -> None:
+    """mc_udp's dummy server (issue 18): no floating-base estimate (zeros), 4 force sensors, 11 torques beside 44
+    encoders, ids from 1 after Init, ~185 Hz, every control's id checked against the last sensors id. 10 s of
+    hands_free run to the end on the controller's own base state (said in the summary), and at most 1 % of
+    the controls answer an older id."""
+    fake = FakeMcUdpServer(encoders=_reference(robot, robot.half_sitting()), dummy=True).start()
+    try:
+        data = yaml.safe_load((REPO / "scenarios" / "hands_free.yaml").read_text())
+        data["motion"]["file"] = str(REPO / "scenarios" / "motions" / "hands_free.mvnx")
+        data["backend"] = {"type": "mcudp", "port": fake.port, "soft_start": 1.0}
+        data["init"] = {"start": "half_sitting", "lift": 0.0, "settle": 0.5}
+        path = tmp_path / "hands_free_dummy.yaml"
+        path.write_text(yaml.safe_dump(data))
+        code = main(["run", str(path), "--out", str(tmp_path / "run"), "--duration", "10", "--quiet"])
+    finally:
+        fake.stop()
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert code == 0, summary["reason"]
+    assert summary["tracking_time_s"] >= 10.0 and not fake.aborted
+    assert summary["base_estimate"].startswith("the controller's own")
+    assert summary["backend_stats"]["ticks_without_base_estimate"] > 0
+    assert fake.controls_checked > 1000
+    print(f"dummy server: {fake.id_mismatches} of {fake.controls_checked} controls answered an older id")
+    assert fake.id_mismatches <= 0.01 * fake.controls_checked, (fake.id_mismatches, fake.controls_checked)
