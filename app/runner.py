@@ -25,6 +25,7 @@ import yaml
 from mcret.app.controller import Controller, build_controller, initial_configuration
 from mcret.app.live_session import LiveSession
 from mcret.app.metrics import compute_metrics, init_metrics, support_margins
+from mcret.app.progress import Progress
 from mcret.app.runlog import RunLog, write_json
 from mcret.backends.base import Backend, BackendState, Command
 from mcret.backends.registry import make_backend
@@ -332,8 +333,6 @@ class Runner:
                 write_json(folder / "summary.json", summary)  # first without the metrics: nothing is lost
                 summary["metrics"] = self._metrics(wall)
                 write_json(folder / "summary.json", summary)
-        if self.options.progress:
-            print(file=sys.stderr)
         return RunResult(EXIT_OK if result == "success" else EXIT_RUN_FAILED, folder, summary)
 
     def _loop(self) -> tuple[str, str | None]:
@@ -342,10 +341,20 @@ class Runner:
         ctx, machine, backend, robot = self.ctx, self.machine, self.backend, self.robot
         dt = self.loaded.scenario.dt
         limit = self.options.duration or self.loaded.scenario.duration
+        state_index = {n: i for i, n in enumerate(self.machine.spec.names)}
+        motion = self.loaded.motion
+        total = limit if limit is not None else (motion.duration if motion is not None else None)
+        progress = Progress(total, "s", self.loaded.name, enabled=self.options.progress)
+        try:
+            return self._ticks(ctx, machine, backend, robot, dt, limit, progress, state_index)
+        finally:
+            progress.close()
+
+    def _ticks(self, ctx: Any, machine: Any, backend: Any, robot: Any, dt: float, limit: float | None,
+               progress: Progress, state_index: dict[str, int]) -> tuple[str, str | None]:
         verdict_wall: float | None = None  # wall clock when the run's verdict (Failed) was reached
         verdict_time = 0.0  # control time of the verdict [s]
         last_print = 0.0
-        state_index = {n: i for i, n in enumerate(self.machine.spec.names)}
         machine.start()
         signal.signal(signal.SIGTERM, _terminate)
         wall0 = time.perf_counter()  # pacing and progress count from the first tick
@@ -439,8 +448,7 @@ class Runner:
             if self.options.progress and time.perf_counter() - last_print > 0.25:
                 last_print = time.perf_counter()
                 wall = last_print - wall0
-                print(f"\r  t = {ctx.clock.t:6.2f} s  control {ctx.control_time:6.2f} s  {machine.state:<9s} "
-                      f"E1 = {','.join(ctx.E1):<40s} RTF {ctx.control_time / wall:4.2f}x", end="", file=sys.stderr)
+                progress.update(ctx.clock.t, f"{machine.state}, RTF {ctx.control_time / wall:.2f}x")
 
     def _log(self, sol: Any, measured: BackendState | None, state_index: int) -> None:
         ctx = self.ctx

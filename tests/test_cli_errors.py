@@ -83,3 +83,17 @@ def test_gui_without_a_display_is_a_clear_error_and_leaves_no_running_summary(tm
 def test_version(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["--version"]) == 0
     assert capsys.readouterr().out.startswith("mcret ")
+
+
+def test_run_progress_into_a_file_is_plain_lines_with_eta(tmp_path: Path) -> None:
+    """Off a terminal the progress is a plain line now and then (no carriage returns), with the amount, the
+    percentage, the ETA and the state."""
+    log = tmp_path / "stderr.txt"
+    with log.open("w") as err:
+        done = subprocess.run([sys.executable, "-m", "mcret.app.cli", "run", str(SCENARIOS / "real" / "cmu_14_10.yaml"),
+                               "--backend", "kinematic", "--duration", "2", "--out", str(tmp_path / "run")],
+                              stdout=subprocess.DEVNULL, stderr=err, timeout=300)
+    assert done.returncode == 0
+    text = log.read_text()
+    assert "\r" not in text
+    assert "cmu_14_10: " in text and " of 2.0 (" in text and "ETA" in text and "Track" in text
