@@ -92,7 +92,7 @@ def _bench(args: argparse.Namespace) -> int:
                            **{key: v for key, v in mine.items() if key in ("kinematic", "dynamic_2_contacts",
                                                                            "dynamic_4_contacts")}})
     results = qp.run(ticks=args.ticks, warmup=args.warmup, robot_name=args.robot, only=only,
-                     with_scaling=args.scaling)
+                     with_scaling=args.scaling, show_progress=True)
     if rounds:
         from mcret.benchmarks.peers import median_ratios
 

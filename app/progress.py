@@ -51,9 +51,9 @@ class Progress:
         """The plain progress line: amount, percentage, ETA, state."""
         now = time.perf_counter() if now is None else now
         wall = now - self.t0
-        text = f"{self.label}: {self.done:.1f} {self.unit}"
+        text = f"{self.label}: {self.done:.4g} {self.unit}"
         if self.total:
-            text += f" of {self.total:.1f} ({100 * self.done / self.total:.0f} %)"
+            text += f" of {self.total:.4g} ({100 * self.done / self.total:.0f} %)"
             if self.done > 0:
                 text += f", ETA {wall / self.done * max(self.total - self.done, 0.0):.0f} s"
         return text + (f", {self.state}" if self.state else "")

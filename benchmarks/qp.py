@@ -22,6 +22,7 @@ from typing import Literal
 
 import numpy as np
 
+from mcret.app.progress import Progress
 from mcret.benchmarks.timing import timing_stats
 from mcret.robots import RobotModel, RobotState, load_robot
 from mcret.robots.model import Surface
@@ -274,7 +275,8 @@ PROBLEMS: dict[str, Callable[..., Timings]] = {"kinematic": kinematic, "dynamic_
 
 
 def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
-        only: list[str] | None = None, with_scaling: bool = False, variants: bool = True) -> dict[str, object]:
+        only: list[str] | None = None, with_scaling: bool = False, variants: bool = True,
+        show_progress: bool = False) -> dict[str, object]:
     """Run the benchmark problems and return their timing summaries (milliseconds).
 
     Each problem runs as the controller runs by default (``reduced`` formulation, active-set shortcut);
@@ -287,15 +289,23 @@ def run(ticks: int = 2000, warmup: int = 100, robot_name: str = "jvrc1",
         "robot": robot.name, "nv": robot.nv, "dt": DT, "python": platform.python_version(),
         "machine": platform.machine(), "self_collision_pairs": len(robot.module.self_collisions),
     }
+    jobs: list[tuple[str, Callable[[], Timings]]] = []
     for name, fn in PROBLEMS.items():
         if only and name not in only:
             continue
-        results[name] = fn(robot, ticks, warmup).summary()
+        jobs.append((name, lambda fn=fn: fn(robot, ticks, warmup)))  # type: ignore[misc]
         if not variants:
             continue
-        results[f"{name}/proxsuite_only"] = fn(robot, ticks, warmup, hot_start=False).summary()
+        jobs.append((f"{name}/proxsuite_only", lambda fn=fn: fn(robot, ticks, warmup, hot_start=False)))  # type: ignore[misc]
         if name.startswith("dynamic"):
-            results[f"{name}/nullspace"] = fn(robot, ticks, warmup, "nullspace").summary()
+            jobs.append((f"{name}/nullspace", lambda fn=fn: fn(robot, ticks, warmup, "nullspace")))  # type: ignore[misc]
+    progress = Progress(len(jobs) + (1 if with_scaling else 0), "problems", "mcret bench", enabled=show_progress)
+    for k, (name, job) in enumerate(jobs):
+        progress.update(k, name)
+        results[name] = job().summary()
     if with_scaling:
+        progress.update(len(jobs), "scaling")
         results["scaling"] = scaling(robot, ticks, warmup)
+    progress.update(len(jobs) + (1 if with_scaling else 0), "done")
+    progress.close()
     return results

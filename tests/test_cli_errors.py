@@ -96,4 +96,4 @@ def test_run_progress_into_a_file_is_plain_lines_with_eta(tmp_path: Path) -> Non
     assert done.returncode == 0
     text = log.read_text()
     assert "\r" not in text
-    assert "cmu_14_10: " in text and " of 2.0 (" in text and "ETA" in text and "Track" in text
+    assert "cmu_14_10: " in text and " of 2 (" in text and "ETA" in text and "Track" in text
