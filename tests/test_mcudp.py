@@ -176,15 +176,20 @@ def test_unreachable_server_fails_the_run(robot: RobotModel) -> None:
         backend.connect(robot, Scene(), robot.half_sitting(), 0.005)
 
 
-def test_hands_free_run_through_mcudp(robot: RobotModel, server: FakeMcUdpServer, tmp_path: Path) -> None:
-    """``mcret run`` of a hands-free scenario against the fake server for 10 s of tracking."""
+def _run_hands_free(port: int, tmp_path: Path) -> int:
+    """``mcret run`` of hands_free on the mcudp backend at ``port`` for 10 s of tracking (run folder tmp/run)."""
     data = yaml.safe_load((REPO / "scenarios" / "hands_free.yaml").read_text())
     data["motion"]["file"] = str(REPO / "scenarios" / "motions" / "hands_free.mvnx")
-    data["backend"] = {"type": "mcudp", "port": server.port, "soft_start": 1.0}
+    data["backend"] = {"type": "mcudp", "port": port, "soft_start": 1.0}
     data["init"] = {"start": "half_sitting", "lift": 0.0, "settle": 0.5}
     path = tmp_path / "hands_free_mcudp.yaml"
     path.write_text(yaml.safe_dump(data))
-    code = main(["run", str(path), "--out", str(tmp_path / "run"), "--duration", "10", "--quiet"])
+    return main(["run", str(path), "--out", str(tmp_path / "run"), "--duration", "10", "--quiet"])
+
+
+def test_hands_free_run_through_mcudp(robot: RobotModel, server: FakeMcUdpServer, tmp_path: Path) -> None:
+    """``mcret run`` of a hands-free scenario against the fake server for 10 s of tracking."""
+    code = _run_hands_free(server.port, tmp_path)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert code == 0, summary["reason"]
     assert summary["backend"] == "mcudp" and summary["tracking_time_s"] >= 10.0
@@ -212,13 +217,7 @@ def test_hands_free_against_a_server_that_behaves_as_mc_udps_dummy(robot: RobotM
     the controls answer an older id."""
     fake = FakeMcUdpServer(encoders=_reference(robot, robot.half_sitting()), dummy=True).start()
     try:
-        data = yaml.safe_load((REPO / "scenarios" / "hands_free.yaml").read_text())
-        data["motion"]["file"] = str(REPO / "scenarios" / "motions" / "hands_free.mvnx")
-        data["backend"] = {"type": "mcudp", "port": fake.port, "soft_start": 1.0}
-        data["init"] = {"start": "half_sitting", "lift": 0.0, "settle": 0.5}
-        path = tmp_path / "hands_free_dummy.yaml"
-        path.write_text(yaml.safe_dump(data))
-        code = main(["run", str(path), "--out", str(tmp_path / "run"), "--duration", "10", "--quiet"])
+        code = _run_hands_free(fake.port, tmp_path)
     finally:
         fake.stop()
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
