@@ -131,3 +131,19 @@ def test_bad_batch_input_is_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture
     assert main(["batch", str(tmp_path / "missing.yaml"), "x.bvh", "--out", str(tmp_path / "o")]) == 2
     assert "missing.yaml" in capsys.readouterr().err
     os.environ.pop("MCRET_NOTHING", None)
+
+
+def test_a_pybullet_batch_runs_at_the_control_rate(tmp_path: Path) -> None:
+    """The dynamic batch: the template's backend (PyBullet) and control period; the robot motion is still
+    written at the motion's frame rate."""
+    out = tmp_path / "pb"
+    code = main(["batch", str(TEMPLATE), str(ROOT / "scenarios" / "motions" / "cmu" / "82_17.bvh"), "--out", str(out),
+                 "--backend", "pybullet", "--quiet"])
+    assert code == 0
+    run = out / "items" / "82_17" / "run"
+    summary = json.loads((run / "summary.json").read_text())
+    assert summary["backend"] == "pybullet" and summary["result"] == "success"
+    log = np.load(run / "log.npz")
+    assert np.median(np.diff(log["time"])) == pytest.approx(0.005)
+    data = np.load(out / "items" / "82_17" / "robot_motion.npz")
+    assert float(data["fps"]) == pytest.approx(120.0, rel=1e-4) and data["joint_pos"].shape[0] > 600
