@@ -141,11 +141,7 @@ class CollisionAvoidance:
         self._readings: dict[int, PairReading] = {}
         self.robot_has_compiled_kinematics = robot.compiled_kinematics
         self._broad_phase_setup()
-        self._d_i_list = self.d_i.tolist()
         self._warm = [False] * len(self.pairs)  # pairs whose exact distance was computed on the last update
-        for k, req in enumerate(self.gdata.collisionRequests):  # the screening query of the broad phase
-            req.security_margin = float(self.d_i[k])
-            req.enable_contact = False
 
     # ------------------------------------------------------------------------------ broad phase
     def _broad_phase_setup(self) -> None:
@@ -238,10 +234,9 @@ class CollisionAvoidance:
         """Compute the pairs' distances at the state's configuration (witness points on demand).
 
         Without the broad phase every pair's distance is exact. With it, a pair whose sphere bound is beyond
-        its influence distance d_i (+ a margin) is not evaluated and gets its bound; the others are first
-        screened by a collision query with d_i as security margin (GJK stops as soon as it separates the hulls
-        by more than d_i), and only those within d_i get an exact distance. A pair's distance is therefore
-        exact below d_i, where its damper rows need it, and a lower bound of at least d_i elsewhere.
+        its influence distance d_i (+ a margin) is not evaluated and gets its bound (> d_i); the others get an
+        exact distance. (A collision query with d_i as security margin before the distance, tried as a cheaper
+        screen, let G1's wrist into its torso in 1 of 4 table runs: not used.)
         """
         n_pairs = len(self.pairs)
         if not self.broad_phase:
@@ -263,13 +258,9 @@ class CollisionAvoidance:
             return
         geom, gdata = self.geom, self.gdata
         pin.updateGeometryPlacements(state.model, state.placement_data(), geom, gdata)
-        d_i = self._d_i_list
         warm = self._warm
         self._warm = evaluated = [False] * n_pairs
         for k in near:
-            if not pin.computeCollision(geom, gdata, k):  # separated by more than d_i
-                distances[k] = max(distances[k], d_i[k])
-                continue
             if warm[k]:
                 res = pin.computeDistance(geom, gdata, k)
             else:  # GJK's cached guess is only good from the previous tick: a stale one gave wrong witnesses
