@@ -15,9 +15,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import yaml
 
+from mcret.app.runlog import write_json
 from mcret.errors import EXIT_BAD_INPUT, EXIT_OK, EXIT_RUN_FAILED, InputError
 
 ITEM_FILE = "item.json"
@@ -132,7 +132,7 @@ def run_item(spec: ItemSpec) -> ItemResult:
         summary = run.summary
         if summary.get("result") == "interrupted":  # Ctrl-C reached this run: the batch stops, this item is not done
             result.result, result.reason = "interrupted", summary.get("reason")
-            (folder / ITEM_FILE).write_text(json.dumps(result.to_json(), indent=2, default=_jsonable) + "\n")
+            write_json(folder / ITEM_FILE, result.to_json())
             raise KeyboardInterrupt
         result.result = "success" if run.exit_code == EXIT_OK else "failed"
         result.exit_code = run.exit_code
@@ -152,7 +152,7 @@ def run_item(spec: ItemSpec) -> ItemResult:
         result.reason = f"{type(exc).__name__}: {exc}"
         (folder / "error.txt").write_text(traceback.format_exc())
     result.wall_seconds = time.perf_counter() - t0
-    (folder / ITEM_FILE).write_text(json.dumps(result.to_json(), indent=2, default=_jsonable) + "\n")
+    write_json(folder / ITEM_FILE, result.to_json())
     return result
 
 
@@ -178,9 +178,3 @@ def _metrics(summary: dict[str, Any]) -> dict[str, float | None]:
     out["tick_median_ms"] = tick.get("median_ms")
     out["real_time_factor"] = m.get("real_time_factor")
     return out
-
-
-def _jsonable(value: object) -> object:
-    if isinstance(value, np.generic):
-        return value.item()
-    return str(value)

@@ -213,10 +213,6 @@ class RobotState:
         assert self._M is not None
         return self._M
 
-    def mass_matrix_upper(self) -> np.ndarray:
-        """M(q) with at least its upper triangle filled: what the compiled kernels take."""
-        return self.mass_matrix
-
     @property
     def nonlinear_effects(self) -> np.ndarray:
         """(nv,) N(q, v) = Coriolis, centrifugal and gravity terms [N, N·m]."""

@@ -190,7 +190,6 @@ class CollisionAvoidance:
         self._bp_box_RT = np.ascontiguousarray(np.transpose(self._bp_box_R, (0, 2, 1)))
         self._bp_hull_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 >= 0))
         self._bp_box_pairs = np.flatnonzero(self._bp_usable & (self._bp_joint2 < 0))
-        self._bp_active = np.ones(P, dtype=bool)
         # worth its fixed cost in numpy only with many pairs; the compiled bound costs ~10 ns a pair
         self.broad_phase = P >= BROAD_PHASE_MIN_PAIRS or self.robot_has_compiled_kinematics
         self._bp_c1_flat = np.ascontiguousarray(self._bp_c1)

@@ -321,7 +321,7 @@ class TaskStack:
         last = self._last_x
         last_f = (last[nv:] if dynamic and self.rate_regularization and last is not None
                   and self._last_layout == (n, tuple(layout.forces)) else _EMPTY)
-        M, N = (state.mass_matrix_upper(), state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
+        M, N = (state.mass_matrix, state.nonlinear_effects) if dynamic else (_EMPTY_2D, _EMPTY)
         f_ub = np.array([c.force_upper_bound() for c in self.contacts.values()])
         H, g, A, b, C, lo, up, lb, ub, JtW, W = _native.assemble(
             state.kinematics, dynamic, Hqq, gq, lbq, ubq, contact_set, f_ub, state.v, self.contact_gain,
@@ -524,7 +524,7 @@ class TaskStack:
             else:
                 assert problem.JtW is not None
                 if problem.Z is None and state.kinematics is not None and self.compiled:
-                    tau = _native.torques(state.mass_matrix_upper(), state.nonlinear_effects, problem.JtW, qdd, f)
+                    tau = _native.torques(state.mass_matrix, state.nonlinear_effects, problem.JtW, qdd, f)
                 else:
                     tau = state.mass_matrix[6:] @ qdd + state.nonlinear_effects[6:] - problem.JtW[6:] @ f
             shift = nv - nacc
